@@ -1,0 +1,13 @@
+# demctl: the command-line client. dem_client holds everything but main, so tests can link it.
+file(GLOB DEM_CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(REMOVE_ITEM DEM_CLIENT_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+if(DEM_CLIENT_SOURCES)
+  add_library(dem_client STATIC ${DEM_CLIENT_SOURCES})
+  target_include_directories(dem_client PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(dem_client PUBLIC dem_proto gRPC::grpc++ protobuf::libprotobuf
+    OpenSSL::Crypto CLI11::CLI11 Threads::Threads)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+  add_executable(demctl main.cc)
+  target_link_libraries(demctl PRIVATE dem_client)
+endif()

@@ -1,0 +1,91 @@
+// The whole protocol of one job: place, settle, rotate (warm-up), sample, and return what the
+// result file stores. The worker thread of demd and `demd run` both call RunSimulation; it knows
+// nothing of gRPC or HDF5.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/sim_config.h"
+#include "core/status.h"
+
+namespace dem {
+
+enum class RunPhase { kSettling = 1, kWarmup = 2, kSampling = 3 };
+
+struct RunProgress {
+  RunPhase phase = RunPhase::kSettling;
+  int64_t step = 0;
+  int64_t total_steps = 0;          // estimate; settling counted at its upper bound
+  double simulated_time_s = 0.0;
+  double wall_time_s = 0.0;
+  double particle_steps_per_second = 0.0;  // over the last reporting interval
+  double kinetic_energy_j = 0.0;
+  double max_overlap_ratio = 0.0;   // since the last report
+  double revolutions = 0.0;         // since rotation started
+};
+
+// Running values during sampling (streamed as dem.v1.MeanFieldFrame).
+struct FieldFrame {
+  double window_start_s = 0.0, window_end_s = 0.0;
+  int64_t samples = 0;
+  double angle_of_repose_deg = 0.0 / 0.0;
+  double flowing_layer_thickness_m = 0.0 / 0.0;
+  double surface_speed_m_s = 0.0 / 0.0;
+  int slice_ny = 0, slice_nz = 0;
+  double slice_cell = 0.0;
+  std::vector<float> slice_compacity, slice_vy, slice_vz;  // ny x nz, z fastest
+};
+
+// Implemented by the caller; called on the simulating thread.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  // About once per wall-clock second (and at each phase change).
+  virtual void OnProgress(const RunProgress& progress) = 0;
+  virtual void OnFrame(const FieldFrame& frame) {}
+  // Polled every guard interval (a few hundred steps); true stops the run with kCancelled.
+  virtual bool StopRequested() { return false; }
+};
+
+// Time-averaged fields on a cubic grid (row-major, x fastest: index = (iz * ny + iy) * nx + ix).
+struct MeanFields {
+  int nx = 0, ny = 0, nz = 0;
+  double origin[3] = {0, 0, 0};   // centre of cell (0,0,0), m
+  double spacing = 0.0;           // m
+  double window_start_s = 0.0, window_end_s = 0.0;
+  std::vector<double> velocity;   // nz*ny*nx*3, m/s, mass-weighted
+  std::vector<double> compacity;  // nz*ny*nx, solid volume fraction
+  std::vector<int64_t> samples;   // nz*ny*nx, particle-snapshot contributions
+  std::vector<uint8_t> valid;     // nz*ny*nx, 1 if the cell is fully inside the sphere
+};
+
+struct RunOutput {
+  // /summary
+  int64_t particle_count = 0;
+  int64_t wall_particle_count = 0;
+  int64_t steps = 0;
+  double simulated_time_s = 0.0;
+  double wall_time_s = 0.0;
+  double particle_steps_per_second = 0.0;  // bed particles x steps / wall time, sampling phase
+  double max_overlap_ratio = 0.0;          // over the whole run
+  double kinetic_energy_j = 0.0;           // mean over the sampling window
+  double settle_time_s = 0.0;              // simulated time spent settling
+  int threads = 1;
+  // Derived constants actually used (logged and stored for provenance)
+  double dt = 0.0;
+  double kn_nominal = 0.0;       // k_n of a pair of two nominal particles, N/m
+  double gamma_n = 0.0;          // -ln(e)/tc, 1/s
+  // /particles at the end of the run (empty unless outputs.final_particles); flat N x 3, m and m/s
+  std::vector<double> position, velocity, angular_velocity;
+  std::vector<double> diameter;
+  // /fields (empty unless outputs.mean_fields)
+  MeanFields fields;
+};
+
+// Runs the whole job. Errors: kCancelled when the observer asked to stop; kAborted when a stability
+// guard fired (the message names the cause and the step); kInvalidArgument only for a config that
+// bypassed validation.
+StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer);
+
+}  // namespace dem

@@ -1,0 +1,59 @@
+// The physical and numerical inputs of one simulation, in SI units, already validated.
+// Built from a dem.v1.JobSpec by server/spec_validation.cc (the only place that checks ranges);
+// tests build it directly.
+#pragma once
+
+#include <cstdint>
+
+namespace dem {
+
+struct OutputConfig {
+  bool final_particles = true;
+  bool mean_fields = true;
+  double grid_cell = 0.0;        // m; 0 = 2 d
+  double frame_interval = 0.25;  // s of simulated time between streamed frames
+};
+
+struct SimConfig {
+  // Scene
+  double tumbler_radius = 0.07;  // R, m
+  double fill = 0.3;             // settled bed volume / tumbler volume
+  double roughness = 0.0;        // wall-particle diameter d_w, m; 0 = smooth wall
+  double rpm = 15.0;
+  double d = 0.004;              // nominal particle diameter, m
+  double polydispersity = 0.05;  // diameters uniform in [(1-p) d, (1+p) d]
+  double packing = 0.6;          // bulk packing used to turn fill into a count
+  // Material (SPEC: cellulose acetate)
+  double density = 1308.0;       // kg/m^3
+  double restitution = 0.87;
+  double friction = 0.7;         // particle-particle
+  double wall_friction = 0.7;    // particle-wall
+  // Numerics
+  double collision_time = 1e-4;  // tc, s
+  double dt_fraction = 50.0;     // tc / dt
+  // Protocol
+  double settle_time = 1.0;      // longest settling, s
+  double warmup_revolutions = 1.0;
+  double sample_revolutions = 1.0;
+  uint64_t seed = 1;
+  int threads = 0;               // 0 = all hardware threads
+  OutputConfig outputs;
+
+  double dt() const { return collision_time / dt_fraction; }
+  double omega() const;          // rad/s
+};
+
+constexpr double kGravity = 9.81;  // m/s^2, along -z
+constexpr double kPi = 3.14159265358979323846;
+
+inline double SimConfig::omega() const { return rpm * 2.0 * kPi / 60.0; }
+
+// N = round(f (4/3) pi R^3 phi / <v_p>) with <v_p> the mean volume of the size distribution
+// (SPEC "Geometry and frame").
+int64_t BedParticleCount(const SimConfig& config);
+
+// Expected wall-particle count of the rough wall generator for this scene (0 when smooth), used to
+// size jobs before they run.
+int64_t EstimatedWallParticleCount(const SimConfig& config);
+
+}  // namespace dem

@@ -1,0 +1,25 @@
+include(GoogleTest)
+# Physics and engine tests: tests/core/*.cc
+file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
+if(CORE_TEST_SOURCES)
+  add_executable(dem_core_tests ${CORE_TEST_SOURCES})
+  target_link_libraries(dem_core_tests PRIVATE dem_core GTest::gtest_main)
+  gtest_discover_tests(dem_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
+# Service tests (validation, store, queue, handler, end to end): tests/server/*.cc
+file(GLOB SERVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cc)
+if(SERVER_TEST_SOURCES AND TARGET dem_server AND TARGET demd AND TARGET demctl)
+  add_executable(dem_server_tests ${SERVER_TEST_SOURCES})
+  target_link_libraries(dem_server_tests PRIVATE dem_server GTest::gtest_main)
+  target_compile_definitions(dem_server_tests PRIVATE
+    DEMD_PATH="$<TARGET_FILE:demd>" DEMCTL_PATH="$<TARGET_FILE:demctl>")
+  add_dependencies(dem_server_tests demd demctl)
+  gtest_discover_tests(dem_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
+# Client tests (unit parsing, formatting): tests/client/*.cc
+file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cc)
+if(CLIENT_TEST_SOURCES AND TARGET dem_client)
+  add_executable(dem_client_tests ${CLIENT_TEST_SOURCES})
+  target_link_libraries(dem_client_tests PRIVATE dem_client GTest::gtest_main)
+  gtest_discover_tests(dem_client_tests DISCOVERY_TIMEOUT 60)
+endif()
