@@ -1,1 +1,4 @@
-# Benchmarks are scripts (bench/*.sh, bench/*.py) driving demd run; nothing to build yet.
+# Benchmarks are scripts (bench/*.sh, bench/*.py) driving demd run, plus small programs timing one
+# component of dem_core.
+add_executable(dem_wallgen_bench wallgen_bench.cc)
+target_link_libraries(dem_wallgen_bench PRIVATE dem_core)

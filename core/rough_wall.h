@@ -3,6 +3,9 @@
 // in the tumbler's frame: they are generated once, binned once in that frame, and never integrated.
 #pragma once
 
+#include <cassert>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -11,8 +14,10 @@
 namespace dem {
 
 // Centres of a monolayer on the sphere of radius `centre_radius`, no two closer than `dw`, at least
-// 90% of the hexagonal count 4 pi rc^2 / ((sqrt 3 / 2) dw^2). Deterministic for a given seed.
-// About a million centres (dw = 0.25 mm, R = 7 cm) take well under 30 s.
+// 90% of the hexagonal count 4 pi rc^2 / ((sqrt 3 / 2) dw^2) (91% to 98% for dw = 6 mm ... 0.25 mm at
+// R = 7 cm). Deterministic for a given seed (the seed turns the wall by a random rotation).
+// About a million centres (dw = 0.25 mm, R = 7 cm) take a few seconds on one thread.
+// Throws std::invalid_argument unless 0 < dw < centre_radius.
 std::vector<Eigen::Vector3d> GenerateRoughWallCentres(double centre_radius, double dw,
                                                       uint64_t seed);
 
@@ -22,7 +27,9 @@ double HexagonalWallCount(double centre_radius, double dw);
 // Wall particles binned in a uniform grid in the tumbler frame, built once.
 class RoughWall {
  public:
-  // `max_query_radius`: the largest radius ForEachWithin will be asked for (sets the cell size).
+  // `max_query_radius`: the largest radius ForEachWithin will be asked for (sets the cell size; the
+  // cell grows beyond it where the grid would otherwise take more than ~8 cells per wall particle).
+  // Centre indices are kept as given.
   RoughWall(std::vector<Eigen::Vector3d> centres, double dw, double max_query_radius);
 
   size_t size() const { return centres_.size(); }
@@ -38,7 +45,7 @@ class RoughWall {
  private:
   std::vector<Eigen::Vector3d> centres_;
   double dw_;
-  double cell_;            // grid cell edge, >= max_query_radius
+  double cell_;            // grid cell edge, >= max_query_radius (larger to bound memory)
   double lo_;              // grid covers [lo_, lo_ + n_ * cell_)^3
   int n_;                  // cells per axis
   std::vector<uint32_t> cell_start_;  // n_^3 + 1 offsets into order_ (CSR)
@@ -47,9 +54,15 @@ class RoughWall {
 
 template <class F>
 void RoughWall::ForEachWithin(const Eigen::Vector3d& p, double radius, F&& f) const {
+  assert(radius <= cell_);
   const double r2 = radius * radius;
   int c[3];
-  for (int a = 0; a < 3; ++a) c[a] = static_cast<int>((p[a] - lo_) / cell_);
+  for (int a = 0; a < 3; ++a) {
+    // floor, not truncation, for points below lo_; clamped to [-1, n_] so that any query, even far
+    // outside the grid or not finite, stays defined (no centre lies within a cell of such a point).
+    const double t = std::floor((p[a] - lo_) / cell_);
+    c[a] = t >= -1.0 ? (t <= n_ ? static_cast<int>(t) : n_) : -1;
+  }
   for (int iz = c[2] - 1; iz <= c[2] + 1; ++iz) {
     if (iz < 0 || iz >= n_) continue;
     for (int iy = c[1] - 1; iy <= c[1] + 1; ++iy) {

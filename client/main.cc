@@ -1,0 +1,172 @@
+// demctl: command-line client of the demd DEM simulation service. CLI11 wiring only; the commands
+// live in commands.cc so that tests can run them.
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <grpcpp/grpcpp.h>
+
+#include "client/commands.h"
+#include "client/units.h"
+
+namespace {
+
+using dem::client::SpecFlags;
+
+int TerminalColumns() {
+  winsize ws{};
+  if (::ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0) return ws.ws_col;
+  if (const char* env = std::getenv("COLUMNS")) {
+    const int columns = std::atoi(env);
+    if (columns > 0) return columns;
+  }
+  return 80;
+}
+
+// A value flag kept as text (units are parsed later, with demctl's own messages).
+void AddText(CLI::App* app, const std::string& name, const std::string& type,
+             std::optional<std::string>& target, const std::string& help) {
+  app->add_option_function<std::string>(name, [&target](const std::string& v) { target = v; }, help)
+      ->type_name(type);
+}
+
+void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
+  submit->add_option_function<std::string>(
+          "--spec", [&f](const std::string& v) { f.spec_file = v; },
+          "JobSpec in protobuf JSON ('-' = stdin); flags given alongside override its fields")
+      ->type_name("FILE");
+  AddText(submit, "--fill", "NUMBER", f.fill, "bed volume fraction of the tumbler, (0, 0.7]");
+  AddText(submit, "--roughness", "LENGTH", f.roughness,
+          "wall-particle diameter; 0 = smooth wall, else [0.25mm, 6mm]; default 0");
+  AddText(submit, "--rpm", "NUMBER", f.rpm, "rotation speed, rev/min, [0.5, 60]");
+  AddText(submit, "--d", "LENGTH", f.d, "particle diameter, [0.5mm, 8mm], e.g. 4mm");
+  AddText(submit, "--tumbler-diameter", "LENGTH", f.tumbler_diameter, "[2cm, 50cm]; default 14cm");
+  AddText(submit, "--warmup-revolutions", "NUMBER", f.warmup_revolutions, "[0, 1000]; default 1");
+  AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions, "(0, 1000]; default 1");
+  AddText(submit, "--seed", "UINT", f.seed, "random seed, unsigned integer; default 1");
+  AddText(submit, "--collision-time", "TIME", f.collision_time, "binary collision time, [10us, 10ms]; default 1e-4s");
+  AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction, "collision time / time step, [2, 1000]; default 50");
+  AddText(submit, "--restitution", "NUMBER", f.restitution, "normal restitution, (0, 1]; default 0.87");
+  AddText(submit, "--friction", "NUMBER", f.friction, "particle-particle friction, [0, 2]; default 0.7");
+  AddText(submit, "--wall-friction", "NUMBER", f.wall_friction, "particle-wall friction, [0, 2]; default = friction");
+  AddText(submit, "--density", "NUMBER", f.density, "kg/m^3, [100, 20000]; default 1308");
+  AddText(submit, "--packing", "NUMBER", f.packing, "settled bulk packing fraction, [0.3, 0.74]; default 0.6");
+  AddText(submit, "--polydispersity", "NUMBER", f.polydispersity, "relative half width of sizes, [0, 0.2]; default 0.05");
+  AddText(submit, "--settle-time", "TIME", f.settle_time, "longest settling, [10ms, 10s]; default 1s");
+  AddText(submit, "--threads", "UINT", f.threads, "worker threads for the job, 0 = all; default 0");
+  AddText(submit, "--name", "TEXT", f.name, "free label shown by list, at most 200 characters");
+  AddText(submit, "--grid-cell", "LENGTH", f.grid_cell, "mean-field cell edge, [0.5 d, 2cm]; default 2 d");
+  AddText(submit, "--frame-interval", "TIME", f.frame_interval, "between streamed frames, [10ms, 100s]; default 0.25s");
+  // Negatable so that a flag can override a --spec file either way.
+  submit->add_flag_function(
+      "--final-particles,!--no-final-particles",
+      [&f](std::int64_t count) { f.final_particles = count > 0; },
+      "store/skip /particles at the end of the run (default: store)");
+  submit->add_flag_function(
+      "--mean-fields,!--no-mean-fields", [&f](std::int64_t count) { f.mean_fields = count > 0; },
+      "compute/skip the time-averaged mean fields (default: compute)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"demctl: client of demd, the tumbler DEM simulation service.\n"
+               "Lengths take m, cm, mm or um (bare number = m); times take s, ms or us (bare = s)."};
+  app.name("demctl");
+  app.require_subcommand(0, 1);  // none is reported below with demctl's own message
+  app.fallthrough();  // global options may also come after the subcommand
+  app.footer(dem::client::ExitCodeHelp());
+
+  std::string server = "127.0.0.1:50051";
+  double timeout_s = 10;
+  app.add_option("--server", server, "demd address HOST:PORT")
+      ->envname("DEMCTL_SERVER")
+      ->capture_default_str();
+  app.add_option("--timeout", timeout_s, "deadline of each unary call, seconds; 0 = none")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+
+  dem::client::SubmitOptions submit_options;
+  CLI::App* submit = app.add_subcommand("submit", "queue a job; prints its id alone on stdout");
+  AddSpecFlags(submit, submit_options.spec);
+  submit->add_flag("--watch", submit_options.watch, "then watch it as `demctl watch` does");
+
+  std::string id;
+  bool json = false;
+  CLI::App* status = app.add_subcommand("status", "summary of one job");
+  status->add_option("id", id, "job id")->required();
+  status->add_flag("--json", json, "print the Job as protobuf JSON");
+
+  dem::client::ListOptions list_options;
+  CLI::App* list = app.add_subcommand("list", "jobs, newest first");
+  list->add_option_function<std::string>(
+          "--state", [&](const std::string& v) { list_options.state = v; },
+          "only jobs in this state: queued, running, succeeded, failed, cancelled")
+      ->type_name("STATE");
+  list->add_option("--limit", list_options.limit, "at most N jobs, [0, 10000]; 0 = 1000");
+  list->add_flag("--json", list_options.json, "print the ListJobsResponse as protobuf JSON");
+
+  std::string from_seq_text = "0";
+  CLI::App* watch = app.add_subcommand(
+      "watch", "follow a job to its end; exit 0 if it SUCCEEDED, 1 if it FAILED or was CANCELLED");
+  watch->add_option("id", id, "job id")->required();
+  watch->add_option("--from-seq", from_seq_text, "start at this event sequence number")
+      ->type_name("UINT");
+
+  CLI::App* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
+  cancel->add_option("id", id, "job id")->required();
+
+  dem::client::FetchOptions fetch_options;
+  CLI::App* fetch = app.add_subcommand(
+      "fetch", "download the HDF5 result, verified against the server's size and SHA-256");
+  fetch->add_option("id", fetch_options.id, "job id")->required();
+  fetch->add_option("-o,--output", fetch_options.output, "output file; default ID.h5");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // CLI11's own codes are 100+; demctl promises 2 for every usage error.
+    std::cerr << "demctl: " << e.what() << " (see demctl --help)\n";
+    return dem::client::kExitUsage;
+  }
+
+  if (app.get_subcommands().empty()) {
+    std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel or fetch "
+                 "(see demctl --help)\n";
+    return dem::client::kExitUsage;
+  }
+
+  auto channel = grpc::CreateChannel(server, grpc::InsecureChannelCredentials());
+  auto stub = dem::v1::DemService::NewStub(channel);
+  dem::client::Context ctx{*stub, std::cout, std::cerr};
+  ctx.server = server;
+  ctx.timeout_s = timeout_s;
+  ctx.out_is_tty = ::isatty(STDOUT_FILENO) == 1;
+  ctx.terminal_columns = ctx.out_is_tty ? TerminalColumns() : 80;
+
+  if (*submit) return dem::client::RunSubmit(ctx, submit_options);
+  if (*status) return dem::client::RunStatus(ctx, id, json);
+  if (*list) return dem::client::RunList(ctx, list_options);
+  if (*watch) {
+    std::uint64_t from_seq = 0;
+    try {
+      from_seq = dem::client::ParseUnsigned(from_seq_text, "--from-seq");
+    } catch (const dem::client::UsageError& e) {
+      std::cerr << "demctl: " << e.what() << "\n";
+      return dem::client::kExitUsage;
+    }
+    return dem::client::RunWatch(ctx, id, from_seq);
+  }
+  if (*cancel) return dem::client::RunCancel(ctx, id);
+  if (*fetch) return dem::client::RunFetch(ctx, fetch_options);
+  return dem::client::kExitUsage;
+}

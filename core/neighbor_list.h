@@ -1,0 +1,81 @@
+// Verlet list built from a cell list: the half list (j > i) of every pair whose surfaces are closer
+// than `skin`, in CSR form, with each pair's tangential contact history stored next to it (as LAMMPS
+// does with fix NEIGH_HISTORY). The list stays valid until some particle has moved more than skin / 2
+// since the build; histories of pairs in contact are carried over each rebuild, also across the
+// locality reordering of the particle arrays.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/particles.h"
+
+namespace dem {
+
+// Uniform grid over the particles' bounding box; after Bin(), cell c holds the particles
+// order[cell_start[c]] .. order[cell_start[c+1]-1], in increasing index.
+class CellGrid {
+ public:
+  void Bin(const std::vector<Vec3>& x, double cell_edge);
+
+  int nx() const { return n_[0]; }
+  int ny() const { return n_[1]; }
+  int nz() const { return n_[2]; }
+  int CellCoord(double value, int axis) const;
+  size_t CellIndex(int ix, int iy, int iz) const {
+    return (static_cast<size_t>(iz) * n_[1] + iy) * n_[0] + ix;
+  }
+
+  std::vector<uint32_t> cell_start;  // cells + 1
+  std::vector<uint32_t> order;       // particle indices sorted by cell (z-major), stable
+  std::vector<uint32_t> cell_of;     // cell of each particle
+
+ private:
+  double lo_[3] = {0, 0, 0};
+  double inv_edge_ = 1.0;
+  int n_[3] = {1, 1, 1};
+};
+
+class NeighborList {
+ public:
+  // `skin`: extra distance beyond contact; `keep_history`: store tangential displacements (mu > 0).
+  NeighborList(double skin, bool keep_history) : skin_(skin), keep_history_(keep_history) {}
+
+  double skin() const { return skin_; }
+  void set_skin(double skin) { skin_ = skin; }
+  bool keep_history() const { return keep_history_; }
+
+  // Rebuilds the list for the current positions. `previous_index[k]` is the index particle k had
+  // when the list was last built (empty: unchanged indices); contact histories of touching pairs are
+  // copied from the old list. `threads` >= 1.
+  void Build(const Particles& p, const std::vector<uint32_t>& previous_index, int threads);
+
+  // Largest squared displacement since the last build (used by the integrator's trigger).
+  const std::vector<Vec3>& reference_positions() const { return x_ref_; }
+  // True when some particle moved more than skin/2 since the build.
+  bool NeedsRebuild(double max_displacement2) const {
+    return max_displacement2 > 0.25 * skin_ * skin_;
+  }
+
+  size_t pair_count() const { return j_.size(); }
+  int64_t builds() const { return builds_; }
+  const CellGrid& grid() const { return grid_; }
+
+  // Row i: neighbours j_[start_[i]] .. j_[start_[i+1]-1] (j > i, increasing); history in zeta_.
+  std::vector<uint32_t> start_;
+  std::vector<uint32_t> j_;
+  std::vector<Vec3> zeta_;
+
+ private:
+  double skin_;
+  bool keep_history_;
+  int64_t builds_ = 0;
+  CellGrid grid_;
+  std::vector<Vec3> x_ref_;
+};
+
+// Looks up the history of (i, j), i < j, in a CSR list with sorted rows; null if absent.
+const Vec3* FindHistory(const std::vector<uint32_t>& start, const std::vector<uint32_t>& cols,
+                        const std::vector<Vec3>& hist, uint32_t i, uint32_t j);
+
+}  // namespace dem

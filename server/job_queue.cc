@@ -1,0 +1,328 @@
+#include "server/job_queue.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+
+#include "core/run.h"
+#include "server/job_runner.h"
+
+namespace dem {
+
+bool IsTerminal(v1::JobState s) {
+  return s == v1::JOB_STATE_SUCCEEDED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
+}
+
+double UnixNow() {
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+struct JobQueue::Entry {
+  v1::Job job;
+  SimConfig config;
+  std::deque<v1::JobEvent> events;  // the last max_events_per_job events
+  uint64_t next_seq = 1;
+  std::atomic<bool> cancel_requested{false};
+};
+
+// Bridges the engine's callbacks (on the worker thread) to the job's event log.
+class JobQueue::Observer : public RunObserver {
+ public:
+  Observer(JobQueue* queue, Entry* entry) : queue_(queue), entry_(entry) {}
+
+  void OnProgress(const RunProgress& p) override {
+    v1::JobEvent ev;
+    v1::Progress* out = ev.mutable_progress();
+    out->set_phase(static_cast<v1::Phase>(p.phase));
+    out->set_step(p.step);
+    out->set_total_steps(p.total_steps);
+    out->set_simulated_time_s(p.simulated_time_s);
+    out->set_wall_time_s(p.wall_time_s);
+    const double rate = p.step > 0 ? p.wall_time_s / static_cast<double>(p.step) : 0.0;
+    out->set_eta_s(p.step > 0 ? rate * static_cast<double>(std::max<int64_t>(0, p.total_steps - p.step)) : -1.0);
+    out->set_particle_steps_per_second(p.particle_steps_per_second);
+    out->set_kinetic_energy_j(p.kinetic_energy_j);
+    out->set_max_overlap_ratio(p.max_overlap_ratio);
+    out->set_revolutions(p.revolutions);
+    std::lock_guard<std::mutex> lock(queue_->mu_);
+    *entry_->job.mutable_progress() = *out;
+    queue_->PushEvent(*entry_, std::move(ev));
+  }
+
+  void OnFrame(const FieldFrame& f) override {
+    v1::JobEvent ev;
+    v1::MeanFieldFrame* out = ev.mutable_frame();
+    out->set_window_start_s(f.window_start_s);
+    out->set_window_end_s(f.window_end_s);
+    out->set_samples(f.samples);
+    out->set_angle_of_repose_deg(f.angle_of_repose_deg);
+    out->set_flowing_layer_thickness_m(f.flowing_layer_thickness_m);
+    out->set_surface_speed_m_s(f.surface_speed_m_s);
+    out->set_slice_ny(f.slice_ny);
+    out->set_slice_nz(f.slice_nz);
+    out->set_slice_cell(f.slice_cell);
+    out->mutable_slice_compacity()->Add(f.slice_compacity.begin(), f.slice_compacity.end());
+    out->mutable_slice_vy()->Add(f.slice_vy.begin(), f.slice_vy.end());
+    out->mutable_slice_vz()->Add(f.slice_vz.begin(), f.slice_vz.end());
+    std::lock_guard<std::mutex> lock(queue_->mu_);
+    queue_->PushEvent(*entry_, std::move(ev));
+  }
+
+  bool StopRequested() override {
+    return entry_->cancel_requested.load(std::memory_order_relaxed) ||
+           queue_->interrupt_.load(std::memory_order_relaxed);
+  }
+
+ private:
+  JobQueue* queue_;
+  Entry* entry_;
+};
+
+StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
+  std::error_code ec;
+  std::filesystem::create_directories(std::filesystem::path(options.data_dir) / "results", ec);
+  if (ec) return Internal("cannot create data dir " + options.data_dir + ": " + ec.message());
+  auto store = JobStore::Open((std::filesystem::path(options.data_dir) / "jobs.db").string());
+  if (!store.ok()) return store.status();
+  std::unique_ptr<JobQueue> q(new JobQueue(std::move(options), std::move(*store)));
+
+  auto jobs = q->store_->LoadAll();
+  if (!jobs.ok()) return jobs.status();
+  int requeued = 0;
+  for (v1::Job& job : *jobs) {
+    auto entry = std::make_shared<Entry>();
+    auto config = SpecToConfig(job.spec(), q->options_.limits);
+    if (!config.ok() && !IsTerminal(job.state())) {
+      // The limits of this server may be tighter than those of the one that accepted the job.
+      job.set_state(v1::JOB_STATE_FAILED);
+      job.set_message("refused after restart: " + config.status().message());
+      job.set_finished_unix_s(UnixNow());
+      (void)q->store_->Update(job);
+    } else if (config.ok()) {
+      entry->config = *config;
+    }
+    if (job.state() == v1::JOB_STATE_RUNNING || job.state() == v1::JOB_STATE_QUEUED) {
+      job.set_state(v1::JOB_STATE_QUEUED);
+      q->pending_.push_back(job.id());
+      ++requeued;
+      (void)q->store_->Update(job);
+    }
+    entry->job = std::move(job);
+    v1::JobEvent ev;
+    ev.set_state(entry->job.state());
+    ev.set_message(entry->job.message());
+    q->PushEvent(*entry, std::move(ev));
+    q->jobs_[entry->job.id()] = std::move(entry);
+  }
+  spdlog::info("job store {}: {} jobs, {} requeued", q->options_.data_dir, q->jobs_.size(), requeued);
+  return q;
+}
+
+JobQueue::JobQueue(JobQueueOptions options, std::unique_ptr<JobStore> store)
+    : options_(std::move(options)), store_(std::move(store)) {}
+
+JobQueue::~JobQueue() { Shutdown(); }
+
+void JobQueue::Start() {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!workers_.empty() || shutting_down_) return;
+  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  spdlog::info("{} workers, {} threads per job", options_.workers, options_.limits.hardware_threads);
+}
+
+void JobQueue::Shutdown() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (shutting_down_) return;
+    shutting_down_ = true;
+    interrupt_ = true;
+  }
+  work_cv_.notify_all();
+  event_cv_.notify_all();
+  for (std::thread& t : workers_) t.join();
+  workers_.clear();
+}
+
+std::string JobQueue::ResultPath(const std::string& id) const {
+  return (std::filesystem::path(options_.data_dir) / "results" / (id + ".h5")).string();
+}
+
+void JobQueue::PushEvent(Entry& entry, v1::JobEvent event) {
+  event.set_seq(entry.next_seq++);
+  entry.events.push_back(std::move(event));
+  while (entry.events.size() > options_.max_events_per_job) entry.events.pop_front();
+  event_cv_.notify_all();
+}
+
+void JobQueue::SetState(Entry& entry, v1::JobState state, const std::string& message) {
+  entry.job.set_state(state);
+  entry.job.set_message(message);
+  if (state == v1::JOB_STATE_RUNNING) entry.job.set_started_unix_s(UnixNow());
+  if (IsTerminal(state)) entry.job.set_finished_unix_s(UnixNow());
+  Status s = store_->Update(entry.job);
+  if (!s.ok()) spdlog::error("job {}: {}", entry.job.id(), s.message());
+  v1::JobEvent ev;
+  ev.set_state(state);
+  ev.set_message(message);
+  PushEvent(entry, std::move(ev));
+}
+
+StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
+  StatusOr<SimConfig> config = SpecToConfig(spec, options_.limits);
+  if (!config.ok()) return config.status();
+  auto entry = std::make_shared<Entry>();
+  entry->config = *config;
+  v1::Job& job = entry->job;
+  *job.mutable_spec() = spec;
+  job.set_state(v1::JOB_STATE_QUEUED);
+  job.set_created_unix_s(UnixNow());
+  job.set_particle_count(BedParticleCount(*config));
+  job.set_wall_particle_count(EstimatedWallParticleCount(*config));
+  std::lock_guard<std::mutex> lock(mu_);
+  if (shutting_down_) return Status(StatusCode::kFailedPrecondition, "server is shutting down");
+  Status s = store_->Insert(&job);
+  if (!s.ok()) return s;
+  v1::JobEvent ev;
+  ev.set_state(v1::JOB_STATE_QUEUED);
+  PushEvent(*entry, std::move(ev));
+  jobs_[job.id()] = entry;
+  pending_.push_back(job.id());
+  work_cv_.notify_one();
+  spdlog::info("job {} queued: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(), spec.fill(),
+               spec.roughness(), spec.rpm(), spec.d(), job.particle_count());
+  return job;
+}
+
+StatusOr<v1::Job> JobQueue::Get(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = jobs_.find(id);
+  if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
+  return it->second->job;
+}
+
+std::vector<v1::Job> JobQueue::List(v1::JobState state, int limit) const {
+  if (limit <= 0) limit = 1000;
+  std::vector<v1::Job> out;
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto it = jobs_.rbegin(); it != jobs_.rend() && static_cast<int>(out.size()) < limit; ++it) {
+    if (state == v1::JOB_STATE_UNSPECIFIED || it->second->job.state() == state) out.push_back(it->second->job);
+  }
+  return out;
+}
+
+StatusOr<v1::Job> JobQueue::Cancel(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = jobs_.find(id);
+  if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
+  Entry& e = *it->second;
+  if (IsTerminal(e.job.state())) {
+    return Status(StatusCode::kFailedPrecondition,
+                  "job " + id + " has already ended (" + v1::JobState_Name(e.job.state()) + ")");
+  }
+  e.cancel_requested = true;
+  if (e.job.state() == v1::JOB_STATE_QUEUED) {
+    pending_.erase(std::remove(pending_.begin(), pending_.end(), id), pending_.end());
+    SetState(e, v1::JOB_STATE_CANCELLED, "cancelled while queued");
+  }
+  // A running job sees cancel_requested at its next guard check; its worker records CANCELLED.
+  spdlog::info("job {} cancel requested", id);
+  return e.job;
+}
+
+Status JobQueue::Watch(const std::string& id, uint64_t from_seq,
+                       const std::function<bool(const v1::JobEvent&)>& write,
+                       const std::function<bool()>& stop) const {
+  std::shared_ptr<Entry> entry;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = jobs_.find(id);
+    if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
+    entry = it->second;
+  }
+  uint64_t next = std::max<uint64_t>(from_seq, 1);
+  while (true) {
+    std::vector<v1::JobEvent> batch;
+    bool ended;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      event_cv_.wait_for(lock, std::chrono::milliseconds(250), [&] {
+        return shutting_down_ || entry->next_seq > next || IsTerminal(entry->job.state());
+      });
+      for (const v1::JobEvent& ev : entry->events) {
+        if (ev.seq() >= next) batch.push_back(ev);
+      }
+      ended = IsTerminal(entry->job.state());
+      // A watcher that asks past the end of a finished job still learns how it ended.
+      if (batch.empty() && ended && !entry->events.empty() && next >= entry->next_seq) {
+        batch.push_back(entry->events.back());
+      }
+      if (shutting_down_ && batch.empty()) return Status(StatusCode::kCancelled, "server is shutting down");
+    }
+    for (const v1::JobEvent& ev : batch) {
+      if (!write(ev)) return Status::Ok();
+      next = ev.seq() + 1;
+    }
+    if (ended && next >= entry->next_seq) return Status::Ok();
+    if (stop()) return Status::Ok();
+  }
+}
+
+StatusOr<JobQueue::ResultRef> JobQueue::Result(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = jobs_.find(id);
+  if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
+  const v1::Job& job = it->second->job;
+  if (job.state() != v1::JOB_STATE_SUCCEEDED) {
+    return Status(StatusCode::kFailedPrecondition,
+                  "job " + id + " has no result: it is " + v1::JobState_Name(job.state()));
+  }
+  return ResultRef{ResultPath(id), job.result_size_bytes(), job.result_sha256()};
+}
+
+void JobQueue::WorkerLoop() {
+  while (true) {
+    std::shared_ptr<Entry> entry;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      work_cv_.wait(lock, [&] { return shutting_down_ || !pending_.empty(); });
+      if (shutting_down_) return;
+      entry = jobs_.at(pending_.front());
+      pending_.pop_front();
+      entry->job.set_attempts(entry->job.attempts() + 1);
+      SetState(*entry, v1::JOB_STATE_RUNNING, "");
+    }
+    RunOne(entry);
+  }
+}
+
+void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
+  const std::string id = entry->job.id();
+  spdlog::info("job {} started (attempt {}, {} threads)", id, entry->job.attempts(), entry->config.threads);
+  Observer observer(this, entry.get());
+  const std::string path = ResultPath(id);
+  StatusOr<ResultFileInfo> info = RunJobToFile(entry->job.spec(), entry->config, path, &observer);
+
+  std::lock_guard<std::mutex> lock(mu_);
+  if (info.ok()) {
+    entry->job.set_result_size_bytes(info->size_bytes);
+    entry->job.set_result_sha256(info->sha256);
+    entry->job.set_particle_count(info->particle_count);
+    entry->job.set_wall_particle_count(info->wall_particle_count);
+    SetState(*entry, v1::JOB_STATE_SUCCEEDED, "");
+    spdlog::info("job {} succeeded", id);
+  } else if (info.status().code() == StatusCode::kCancelled && !entry->cancel_requested && interrupt_) {
+    // Server shutdown: leave it RUNNING in the store so that the next server runs it again.
+    spdlog::warn("job {} interrupted by shutdown; it will run again at restart", id);
+  } else if (info.status().code() == StatusCode::kCancelled) {
+    SetState(*entry, v1::JOB_STATE_CANCELLED, "cancelled while running");
+    spdlog::info("job {} cancelled", id);
+  } else {
+    SetState(*entry, v1::JOB_STATE_FAILED, info.status().message());
+    spdlog::warn("job {} failed: {}", id, info.status().message());
+  }
+}
+
+}  // namespace dem

@@ -1,0 +1,25 @@
+// One job from validated config to a checksummed HDF5 file. Both demd's workers and `demd run` call
+// this, so a foreground run is exactly what a queued job does.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/run.h"
+#include "core/sim_config.h"
+#include "core/status.h"
+#include "dem/v1/dem.pb.h"
+
+namespace dem {
+
+struct ResultFileInfo {
+  int64_t size_bytes = 0;
+  std::string sha256;
+  int64_t particle_count = 0;
+  int64_t wall_particle_count = 0;
+};
+
+StatusOr<ResultFileInfo> RunJobToFile(const v1::JobSpec& spec, const SimConfig& config,
+                                      const std::string& out_path, RunObserver* observer);
+
+}  // namespace dem

@@ -1,0 +1,107 @@
+#include "server/job_store.h"
+
+#include <sqlite3.h>
+
+#include <cstdio>
+
+namespace dem {
+namespace {
+
+std::string FormatId(int64_t rowid) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "j-%06lld", static_cast<long long>(rowid));
+  return buf;
+}
+
+// Finalizes a prepared statement on every path out of a function.
+struct Stmt {
+  sqlite3_stmt* s = nullptr;
+  ~Stmt() { sqlite3_finalize(s); }
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                      nullptr) != SQLITE_OK) {
+    std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    return Internal("cannot open job store " + path + ": " + msg);
+  }
+  std::unique_ptr<JobStore> store(new JobStore(db));
+  // WAL keeps readers and the single writer apart; NORMAL sync is durable across process crashes.
+  for (const char* sql : {"PRAGMA journal_mode=WAL;", "PRAGMA synchronous=NORMAL;",
+                          "CREATE TABLE IF NOT EXISTS jobs ("
+                          "  rowid INTEGER PRIMARY KEY AUTOINCREMENT,"
+                          "  id TEXT UNIQUE,"
+                          "  state INTEGER NOT NULL,"
+                          "  job BLOB NOT NULL);"}) {
+    Status s = store->Exec(sql);
+    if (!s.ok()) return s;
+  }
+  return store;
+}
+
+JobStore::~JobStore() { sqlite3_close(db_); }
+
+Status JobStore::Exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string msg = err ? err : "unknown";
+    sqlite3_free(err);
+    return Internal(std::string("job store: ") + msg);
+  }
+  return Status::Ok();
+}
+
+Status JobStore::Insert(v1::Job* job) {
+  std::lock_guard<std::mutex> lock(mu_);
+  {
+    Stmt st;
+    sqlite3_prepare_v2(db_, "INSERT INTO jobs(state, job) VALUES(?, x'')", -1, &st.s, nullptr);
+    sqlite3_bind_int(st.s, 1, job->state());
+    if (sqlite3_step(st.s) != SQLITE_DONE) return Internal(std::string("job store insert: ") + sqlite3_errmsg(db_));
+  }
+  job->set_id(FormatId(sqlite3_last_insert_rowid(db_)));
+  const std::string blob = job->SerializeAsString();
+  Stmt st;
+  sqlite3_prepare_v2(db_, "UPDATE jobs SET id = ?, job = ? WHERE rowid = ?", -1, &st.s, nullptr);
+  sqlite3_bind_text(st.s, 1, job->id().c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_blob(st.s, 2, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_int64(st.s, 3, sqlite3_last_insert_rowid(db_));
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Internal(std::string("job store insert: ") + sqlite3_errmsg(db_));
+  return Status::Ok();
+}
+
+Status JobStore::Update(const v1::Job& job) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const std::string blob = job.SerializeAsString();
+  Stmt st;
+  sqlite3_prepare_v2(db_, "UPDATE jobs SET state = ?, job = ? WHERE id = ?", -1, &st.s, nullptr);
+  sqlite3_bind_int(st.s, 1, job.state());
+  sqlite3_bind_blob(st.s, 2, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_text(st.s, 3, job.id().c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Internal(std::string("job store update: ") + sqlite3_errmsg(db_));
+  if (sqlite3_changes(db_) != 1) return Status(StatusCode::kNotFound, "job store: no job " + job.id());
+  return Status::Ok();
+}
+
+StatusOr<std::vector<v1::Job>> JobStore::LoadAll() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt st;
+  sqlite3_prepare_v2(db_, "SELECT job FROM jobs ORDER BY rowid", -1, &st.s, nullptr);
+  std::vector<v1::Job> jobs;
+  int rc;
+  while ((rc = sqlite3_step(st.s)) == SQLITE_ROW) {
+    v1::Job job;
+    const void* data = sqlite3_column_blob(st.s, 0);
+    const int size = sqlite3_column_bytes(st.s, 0);
+    if (!job.ParseFromArray(data, size)) return Internal("job store: corrupt record");
+    jobs.push_back(std::move(job));
+  }
+  if (rc != SQLITE_DONE) return Internal(std::string("job store load: ") + sqlite3_errmsg(db_));
+  return jobs;
+}
+
+}  // namespace dem

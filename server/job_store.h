@@ -1,0 +1,40 @@
+// Durable record of every job (SQLite in the data dir). The queue keeps the live state in memory and
+// writes each job here on every state change, so that after a restart finished jobs are still listed
+// and fetchable, and queued or interrupted ones run again.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "dem/v1/dem.pb.h"
+
+struct sqlite3;
+
+namespace dem {
+
+class JobStore {
+ public:
+  static StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path);
+  ~JobStore();
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  // Inserts a new job, assigns its id ("j-000001", ...) and stores it.
+  Status Insert(v1::Job* job);
+  // Replaces the stored record of an existing job.
+  Status Update(const v1::Job& job);
+  // Every job, oldest first.
+  StatusOr<std::vector<v1::Job>> LoadAll();
+
+ private:
+  explicit JobStore(sqlite3* db) : db_(db) {}
+  Status Exec(const char* sql);
+
+  std::mutex mu_;
+  sqlite3* db_;
+};
+
+}  // namespace dem

@@ -1,0 +1,165 @@
+#include "server/spec_validation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <sstream>
+#include <string>
+
+namespace dem {
+namespace {
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+// Checks lo (<|<=) value (<|<=) hi; `lo_open` / `hi_open` make that end exclusive.
+struct Range {
+  double lo, hi;
+  bool lo_open = false, hi_open = false;
+  const char* unit = "";
+  std::string Describe() const {
+    std::string u = *unit ? std::string(" ") + unit : "";
+    return std::string(lo_open ? "(" : "[") + Fmt(lo) + ", " + Fmt(hi) + (hi_open ? ")" : "]") + u;
+  }
+  bool Contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+};
+
+class Validator {
+ public:
+  // Validates `value` against `range`; records the first failure only.
+  void Check(const char* field, double value, const Range& range) {
+    if (!status_.ok()) return;
+    if (!std::isfinite(value)) {
+      status_ = InvalidArgument(std::string(field) + " must be a finite number (got " + Fmt(value) +
+                                "); allowed range " + range.Describe());
+    } else if (!range.Contains(value)) {
+      status_ = InvalidArgument(std::string(field) + " = " + Fmt(value) + " is outside the allowed range " +
+                                range.Describe());
+    }
+  }
+  void Fail(std::string message) {
+    if (status_.ok()) status_ = InvalidArgument(std::move(message));
+  }
+  const Status& status() const { return status_; }
+
+ private:
+  Status status_;
+};
+
+}  // namespace
+
+StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits) {
+  Validator v;
+  SimConfig c;
+  v.Check("fill", spec.fill(), {0.0, 0.7, true, false});
+  c.fill = spec.fill();
+  // roughness: 0 (smooth) or [0.25, 6] mm.
+  if (!std::isfinite(spec.roughness()) || spec.roughness() != 0.0) {
+    v.Check("roughness", spec.roughness(), {0.00025, 0.006, false, false, "m (or 0 for a smooth wall)"});
+  }
+  c.roughness = spec.roughness();
+  v.Check("rpm", spec.rpm(), {0.5, 60.0, false, false, "rpm"});
+  c.rpm = spec.rpm();
+  v.Check("d", spec.d(), {0.0005, 0.008, false, false, "m"});
+  c.d = spec.d();
+
+  auto opt = [&](const char* field, bool has, double value, double fallback, const Range& range) {
+    const double x = has ? value : fallback;
+    v.Check(field, x, range);
+    return x;
+  };
+  c.tumbler_radius = 0.5 * opt("tumbler_diameter", spec.has_tumbler_diameter(), spec.tumbler_diameter(),
+                               0.14, {0.02, 0.5, false, false, "m"});
+  c.warmup_revolutions = opt("warmup_revolutions", spec.has_warmup_revolutions(),
+                             spec.warmup_revolutions(), 1.0, {0.0, 1000.0});
+  c.sample_revolutions = opt("sample_revolutions", spec.has_sample_revolutions(),
+                             spec.sample_revolutions(), 1.0, {0.0, 1000.0, true, false});
+  c.seed = spec.has_seed() ? spec.seed() : 1;
+  c.collision_time = opt("collision_time", spec.has_collision_time(), spec.collision_time(), 1e-4,
+                         {1e-5, 1e-2, false, false, "s"});
+  c.dt_fraction = opt("dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(), 50.0, {1.0, 1000.0});
+  c.restitution = opt("restitution", spec.has_restitution(), spec.restitution(), 0.87, {0.0, 1.0, true});
+  c.friction = opt("friction", spec.has_friction(), spec.friction(), 0.7, {0.0, 2.0});
+  c.wall_friction = opt("wall_friction", spec.has_wall_friction(), spec.wall_friction(), c.friction,
+                        {0.0, 2.0});
+  c.density = opt("density", spec.has_density(), spec.density(), 1308.0, {100.0, 20000.0, false, false,
+                                                                          "kg/m^3"});
+  c.packing = opt("packing", spec.has_packing(), spec.packing(), 0.6, {0.3, 0.74});
+  c.polydispersity = opt("polydispersity", spec.has_polydispersity(), spec.polydispersity(), 0.05,
+                         {0.0, 0.2});
+  c.settle_time = opt("settle_time", spec.has_settle_time(), spec.settle_time(), 1.0,
+                      {0.01, 10.0, false, false, "s"});
+  const double threads = spec.has_threads() ? spec.threads() : 0;
+  v.Check("threads", threads, {0, 256});
+  c.threads = threads == 0 ? limits.hardware_threads : static_cast<int>(threads);
+
+  const v1::OutputSpec& o = spec.outputs();
+  c.outputs.final_particles = o.has_final_particles() ? o.final_particles() : true;
+  c.outputs.mean_fields = o.has_mean_fields() ? o.mean_fields() : true;
+  if (v.status().ok()) {
+    const double lo = 0.5 * c.d;
+    c.outputs.grid_cell = opt("outputs.grid_cell", o.has_grid_cell(), o.grid_cell(),
+                              std::clamp(2.0 * c.d, lo, 0.02), {lo, 0.02, false, false, "m"});
+  }
+  c.outputs.frame_interval = opt("outputs.frame_interval", o.has_frame_interval(), o.frame_interval(),
+                                 0.25, {0.01, 100.0, false, false, "s"});
+  if (spec.name().size() > 200) v.Fail("name is " + std::to_string(spec.name().size()) +
+                                       " characters long; at most 200 are allowed");
+  if (!v.status().ok()) return v.status();
+
+  // Geometry that the ranges alone do not catch.
+  if (c.d > 0.25 * c.tumbler_radius) {
+    return InvalidArgument("d = " + Fmt(c.d) + " m is too large for tumbler_diameter = " +
+                           Fmt(2 * c.tumbler_radius) + " m: d must be at most tumbler_diameter / 8");
+  }
+  const int64_t n = BedParticleCount(c);
+  if (n < 1) {
+    return InvalidArgument("fill = " + Fmt(c.fill) + " gives no particle for d = " + Fmt(c.d) +
+                           " m; raise fill or lower d");
+  }
+  if (n > limits.max_bed_particles) {
+    return InvalidArgument("particle count " + std::to_string(n) + " (from fill, d, tumbler_diameter, packing)"
+                           " is above this server's limit of " + std::to_string(limits.max_bed_particles) +
+                           " (demd --max-particles); lower fill or raise d");
+  }
+  const int64_t nw = EstimatedWallParticleCount(c);
+  if (nw > limits.max_wall_particles) {
+    return InvalidArgument("wall particle count about " + std::to_string(nw) + " (from roughness " +
+                           Fmt(c.roughness) + " m) is above this server's limit of " +
+                           std::to_string(limits.max_wall_particles) +
+                           " (demd --max-wall-particles); raise roughness");
+  }
+  return c;
+}
+
+v1::JobSpec EffectiveSpec(const SimConfig& c, const v1::JobSpec& spec) {
+  v1::JobSpec e = spec;
+  e.set_tumbler_diameter(2 * c.tumbler_radius);
+  e.set_warmup_revolutions(c.warmup_revolutions);
+  e.set_sample_revolutions(c.sample_revolutions);
+  e.set_seed(c.seed);
+  e.set_collision_time(c.collision_time);
+  e.set_dt_fraction(c.dt_fraction);
+  e.set_restitution(c.restitution);
+  e.set_friction(c.friction);
+  e.set_wall_friction(c.wall_friction);
+  e.set_density(c.density);
+  e.set_packing(c.packing);
+  e.set_polydispersity(c.polydispersity);
+  e.set_settle_time(c.settle_time);
+  e.set_threads(static_cast<uint32_t>(c.threads));
+  v1::OutputSpec* o = e.mutable_outputs();
+  o->set_final_particles(c.outputs.final_particles);
+  o->set_mean_fields(c.outputs.mean_fields);
+  o->set_grid_cell(c.outputs.grid_cell);
+  o->set_frame_interval(c.outputs.frame_interval);
+  return e;
+}
+
+}  // namespace dem

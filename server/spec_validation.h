@@ -1,0 +1,25 @@
+// The boundary between the wire and the engine: a dem.v1.JobSpec becomes a dem::SimConfig here and
+// nowhere else. Every range the proto documents is checked once, and the first violation is
+// reported as INVALID_ARGUMENT naming the field, its value and the allowed range.
+#pragma once
+
+#include <cstdint>
+
+#include "core/sim_config.h"
+#include "core/status.h"
+#include "dem/v1/dem.pb.h"
+
+namespace dem {
+
+struct ServerLimits {
+  int64_t max_bed_particles = 2'000'000;
+  int64_t max_wall_particles = 3'000'000;
+  int hardware_threads = 1;  // threads = 0 resolves to this
+};
+
+StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits);
+
+// The JobSpec with every optional field set to the value the engine uses (what /spec records).
+v1::JobSpec EffectiveSpec(const SimConfig& config, const v1::JobSpec& spec);
+
+}  // namespace dem

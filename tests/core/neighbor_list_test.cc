@@ -1,0 +1,139 @@
+// The cell list + Verlet skin finds exactly the touching pairs of a brute-force search, on random
+// configurations and across many rebuilds (with the arrays re-sorted by cell), and contact histories
+// survive the rebuilds.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <set>
+#include <utility>
+
+#include <gtest/gtest.h>
+
+#include "core/neighbor_list.h"
+#include "core/scene_setup.h"
+#include "core/world.h"
+
+namespace dem {
+namespace {
+
+std::set<std::pair<uint32_t, uint32_t>> BruteForce(const Particles& p) {
+  std::set<std::pair<uint32_t, uint32_t>> out;
+  for (uint32_t i = 0; i < p.size(); ++i)
+    for (uint32_t j = i + 1; j < p.size(); ++j) {
+      const double rs = p.radius[i] + p.radius[j];
+      if ((p.x[i] - p.x[j]).squaredNorm() < rs * rs) out.emplace(i, j);
+    }
+  return out;
+}
+
+TEST(NeighborListTest, BuildMatchesBruteForceOnRandomConfigurations) {
+  std::mt19937_64 rng(3);
+  for (int trial = 0; trial < 5; ++trial) {
+    Particles p;
+    const double box = 0.03;
+    for (int k = 0; k < 1500; ++k) {
+      p.Add(Vec3(box * Uniform01(rng), box * Uniform01(rng), box * Uniform01(rng)), Vec3::Zero(),
+            Vec3::Zero(), 0.002 * (0.5 + Uniform01(rng)), 1000.0);
+    }
+    NeighborList list(0.0003, true);
+    list.Build(p, {}, 1 + trial % 2);
+    std::set<std::pair<uint32_t, uint32_t>> found;
+    for (uint32_t i = 0; i < p.size(); ++i)
+      for (uint32_t s = list.start_[i]; s < list.start_[i + 1]; ++s) {
+        const uint32_t j = list.j_[s];
+        ASSERT_GT(j, i);
+        const double rs = p.radius[i] + p.radius[j];
+        if ((p.x[i] - p.x[j]).squaredNorm() < rs * rs) found.emplace(i, j);
+      }
+    const auto truth = BruteForce(p);
+    EXPECT_GT(truth.size(), 500u);
+    EXPECT_EQ(found, truth) << "trial " << trial;
+  }
+}
+
+TEST(NeighborListTest, WorldContactsMatchBruteForceAcrossRebuilds) {
+  WorldConfig c;
+  c.gravity = Vec3(0, 0, -9.81);
+  c.threads = 2;
+  c.reorder_every = 3;
+  c.skin = 0.0002;  // small: rebuilds every few steps
+  World w(c);
+  const double R = 0.03;
+  w.SetSmoothWall(R);
+  w.SetTumblerAngularVelocity(20.0);
+  std::mt19937_64 rng(11);
+  int added = 0;
+  while (added < 1500) {
+    const Vec3 x(R * (2 * Uniform01(rng) - 1), R * (2 * Uniform01(rng) - 1),
+                 R * (2 * Uniform01(rng) - 1));
+    if (x.norm() > R - 0.002) continue;
+    // Random overlapping start, random velocities: a violent, contact-rich first few hundred steps.
+    w.AddParticle(x, Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5),
+                  0.002 * (0.9 + 0.2 * Uniform01(rng)));
+    ++added;
+  }
+  int checks = 0;
+  for (int s = 0; s < 600; ++s) {
+    w.Step();
+    if (s % 50 == 0) {
+      const auto listed = w.TouchingPairs();
+      const std::set<std::pair<uint32_t, uint32_t>> found(listed.begin(), listed.end());
+      EXPECT_EQ(found.size(), listed.size());
+      EXPECT_EQ(found, BruteForce(w.particles())) << "step " << s;
+      ++checks;
+    }
+  }
+  std::printf("%ld list builds in 600 steps\n", static_cast<long>(w.list_builds()));
+  EXPECT_GT(w.list_builds(), 20);
+  EXPECT_EQ(checks, 12);
+}
+
+// A settled frictional pile, continued twice from the same state: once with its lists as they are
+// (a huge skin: no rebuild), once with a tiny skin and a re-sort of the arrays at every rebuild. The
+// two agree to round-off; a history lost or mis-assigned at a rebuild would show as a difference of
+// the order of the tangential displacements. (Round-off differences in a dense frictional pile grow
+// by ~10x per 1,000 steps, so the comparison is kept to 2,000 steps.)
+TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
+  WorldConfig c;
+  c.threads = 1;
+  c.skin = 0.004;  // more than anything moves in the compared 2,000 steps
+  c.reorder_every = 0;
+  World a(c);
+  const double R = 0.025;
+  a.SetSmoothWall(R);
+  std::mt19937_64 rng(5);
+  for (int k = 0; k < 500; ++k) {
+    const int ix = k % 10, iy = k / 10 % 10, iz = k / 100;
+    const Vec3 x(-0.016 + 0.0035 * ix + 1e-4 * Uniform01(rng), -0.016 + 0.0035 * iy,
+                 -0.022 + 0.0035 * iz);
+    if (x.norm() > R - 0.0016) continue;
+    a.AddParticle(x, Vec3::Zero(), 0.003 * (0.97 + 0.06 * Uniform01(rng)));
+  }
+  a.Run(40000);  // 0.08 s: fallen and piled up
+  a.SetTumblerAngularVelocity(5.0);
+  World b = a;
+  b.SetNeighborParameters(1e-5, 1);
+  const int64_t builds_before = b.list_builds();
+  const int64_t builds_a = a.list_builds();
+  a.Run(2000);
+  b.Run(2000);
+  size_t loaded = 0;
+  for (const Vec3& z : a.neighbor_list().zeta_) loaded += z.squaredNorm() > 0.0 ? 1 : 0;
+  std::vector<Vec3> xa(a.particles().size()), xb(b.particles().size());
+  for (size_t k = 0; k < xa.size(); ++k) {
+    xa[a.particles().id[k]] = a.particles().x[k];
+    xb[b.particles().id[k]] = b.particles().x[k];
+  }
+  double worst = 0.0;
+  for (size_t k = 0; k < xa.size(); ++k) worst = std::max(worst, (xa[k] - xb[k]).norm());
+  std::printf("%zu particles, %ld rebuilds, %zu loaded springs, largest position difference %.3e m\n",
+              xa.size(), static_cast<long>(b.list_builds() - builds_before), loaded, worst);
+  EXPECT_EQ(a.list_builds(), builds_a);
+  EXPECT_GT(b.list_builds() - builds_before, 100);
+  EXPECT_GT(loaded, 200u);
+  EXPECT_LT(worst, 1e-12);
+}
+
+}  // namespace
+}  // namespace dem

@@ -1,0 +1,167 @@
+// The real thing on loopback: `demd serve` as a child process, driven by the real `demctl`, the
+// result opened with HDF5. Also the restart contract of demd across a SIGTERM.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "server/sha256.h"
+#include "tests/server/test_util.h"
+
+namespace dem {
+namespace {
+
+using std::chrono::seconds;
+
+// A `demd serve` child on a free loopback port (port 0 + --port-file).
+class DemdProcess {
+ public:
+  DemdProcess(const std::string& data_dir, int workers) {
+    port_file_ = data_dir + "/port";
+    std::filesystem::create_directories(data_dir);
+    std::filesystem::remove(port_file_);
+    pid_ = fork();
+    if (pid_ == 0) {
+      const std::string log = data_dir + "/demd.log";
+      freopen(log.c_str(), "a", stdout);
+      freopen(log.c_str(), "a", stderr);
+      const std::string w = std::to_string(workers);
+      execl(DEMD_PATH, DEMD_PATH, "serve", "--listen", "127.0.0.1:0", "--data-dir", data_dir.c_str(),
+            "--workers", w.c_str(), "--port-file", port_file_.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    testing::WaitFor([&] { return std::filesystem::exists(port_file_); }, std::chrono::seconds(30));
+    std::ifstream(port_file_) >> port_;
+  }
+  ~DemdProcess() { Stop(); }
+  // SIGTERM and wait; returns the exit status.
+  int Stop() {
+    if (pid_ <= 0) return status_;
+    kill(pid_, SIGTERM);
+    waitpid(pid_, &status_, 0);
+    pid_ = -1;
+    return status_;
+  }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  int port() const { return port_; }
+
+ private:
+  std::string port_file_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+  int status_ = -1;
+};
+
+struct CommandResult {
+  int exit_code;
+  std::string out;
+};
+
+// Runs demctl with `args`, capturing stdout (stderr to the test log).
+CommandResult Demctl(const std::string& server, const std::string& args) {
+  const std::string cmd = std::string(DEMCTL_PATH) + " --server " + server + " " + args;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string Trim(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+std::string TinySubmit(const std::string& sample_revolutions = "0.02") {
+  return "submit --fill 0.05 --roughness 0 --rpm 60 --d 8mm --settle-time 0.05s --warmup-revolutions 0 "
+         "--threads 1 --name e2e --sample-revolutions " + sample_revolutions;
+}
+
+TEST(EndToEnd, SubmitWatchFetchOpen) {
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1);
+  ASSERT_GT(demd.port(), 0) << "demd did not start; see " << (dir / "data/demd.log");
+
+  CommandResult submit = Demctl(demd.address(), TinySubmit());
+  ASSERT_EQ(submit.exit_code, 0) << submit.out;
+  const std::string id = Trim(submit.out);
+  ASSERT_EQ(id.rfind("j-", 0), 0u) << "submit prints the id alone: '" << submit.out << "'";
+
+  CommandResult watch = Demctl(demd.address(), "watch " + id);
+  EXPECT_EQ(watch.exit_code, 0) << watch.out;
+  EXPECT_NE(watch.out.find("succeeded"), std::string::npos) << watch.out;
+
+  const std::string out = dir / "result.h5";
+  CommandResult fetch = Demctl(demd.address(), "fetch " + id + " -o " + out);
+  ASSERT_EQ(fetch.exit_code, 0) << fetch.out;
+  CommandResult status = Demctl(demd.address(), "status " + id + " --json");
+  ASSERT_EQ(status.exit_code, 0);
+  auto sha = Sha256HexOfFile(out);
+  ASSERT_TRUE(sha.ok());
+  EXPECT_NE(status.out.find(*sha), std::string::npos) << "status must report the fetched file's SHA-256";
+
+  hid_t f = H5Fopen(out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const int64_t n = testing::ReadIntAttr(f, "summary", "particle_count");
+  EXPECT_GT(n, 100);
+  EXPECT_EQ(testing::ReadIntAttr(f, "summary", "wall_particle_count"), 0);
+  EXPECT_GT(testing::ReadIntAttr(f, "summary", "steps"), 10000);
+  EXPECT_GT(testing::ReadDoubleAttr(f, "summary", "particle_steps_per_second"), 0.0);
+  EXPECT_GT(testing::ReadDoubleAttr(f, "summary", "kinetic_energy_J"), 0.0);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "spec", "d"), 0.008);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "spec", "rpm"), 60);
+  EXPECT_EQ(testing::DatasetDims(f, "/particles/position"), (std::vector<hsize_t>{hsize_t(n), 3}));
+  std::vector<double> pos = testing::ReadDoubles(f, "/particles/position");
+  for (size_t i = 0; i < pos.size(); i += 3) {
+    const double r = std::sqrt(pos[i] * pos[i] + pos[i + 1] * pos[i + 1] + pos[i + 2] * pos[i + 2]);
+    ASSERT_LT(r, 0.07) << "particle " << i / 3 << " outside the tumbler";
+  }
+  H5Fclose(f);
+
+  // Bad input: refused with the field and range, and the server keeps serving.
+  CommandResult bad = Demctl(demd.address(), "submit --fill 0.9 --rpm 15 --d 4mm 2>&1");
+  EXPECT_EQ(bad.exit_code, 5) << bad.out;
+  EXPECT_NE(bad.out.find("fill"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("(0, 0.7]"), std::string::npos) << bad.out;
+  CommandResult list = Demctl(demd.address(), "list");
+  EXPECT_EQ(list.exit_code, 0);
+  EXPECT_NE(list.out.find(id), std::string::npos);
+  EXPECT_EQ(Demctl(demd.address(), "status j-999999").exit_code, 4);
+}
+
+TEST(EndToEnd, RestartKeepsFinishedJobsAndRerunsTheRest) {
+  testing::TempDir dir;
+  std::string done, running, queued;
+  {
+    DemdProcess demd(dir / "data", 1);
+    ASSERT_GT(demd.port(), 0);
+    done = Trim(Demctl(demd.address(), TinySubmit()).out);
+    ASSERT_EQ(Demctl(demd.address(), "watch " + done).exit_code, 0);
+    running = Trim(Demctl(demd.address(), TinySubmit("0.3")).out);
+    queued = Trim(Demctl(demd.address(), TinySubmit()).out);
+    ASSERT_TRUE(testing::WaitFor([&] {
+      return Demctl(demd.address(), "status " + running + " --json").out.find("RUNNING") != std::string::npos;
+    }, seconds(30)));
+    const int status = demd.Stop();
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "demd exits cleanly on SIGTERM";
+  }
+  DemdProcess demd(dir / "data", 1);
+  ASSERT_GT(demd.port(), 0);
+  EXPECT_NE(Demctl(demd.address(), "list").out.find(done), std::string::npos);
+  EXPECT_EQ(Demctl(demd.address(), "fetch " + done + " -o " + (dir / "again.h5")).exit_code, 0);
+  EXPECT_EQ(Demctl(demd.address(), "watch " + queued).exit_code, 0);
+  EXPECT_EQ(Demctl(demd.address(), "watch " + running).exit_code, 0);
+  const std::string json = Demctl(demd.address(), "status " + running + " --json").out;
+  EXPECT_NE(json.find("SUCCEEDED"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"attempts\": 2"), std::string::npos) << json;
+}
+
+}  // namespace
+}  // namespace dem

@@ -1,0 +1,166 @@
+#include "server/spec_validation.h"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "tests/server/test_util.h"
+
+namespace dem {
+namespace {
+
+v1::JobSpec Good() {
+  v1::JobSpec s;
+  s.set_fill(0.3);
+  s.set_rpm(15);
+  s.set_d(0.004);
+  return s;
+}
+
+// The error names the field and the allowed range.
+void ExpectRefused(const v1::JobSpec& spec, const std::string& field, const std::string& range,
+                   const ServerLimits& limits = {}) {
+  StatusOr<SimConfig> c = SpecToConfig(spec, limits);
+  ASSERT_FALSE(c.ok()) << "accepted a spec with bad " << field;
+  EXPECT_EQ(c.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(c.status().message().find(field), std::string::npos) << c.status().message();
+  EXPECT_NE(c.status().message().find(range), std::string::npos) << c.status().message();
+}
+
+TEST(SpecValidation, DefaultsMatchTheSpec) {
+  StatusOr<SimConfig> c = SpecToConfig(Good(), ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->tumbler_radius, 0.07);
+  EXPECT_DOUBLE_EQ(c->collision_time, 1e-4);
+  EXPECT_DOUBLE_EQ(c->dt(), 2e-6);
+  EXPECT_DOUBLE_EQ(c->restitution, 0.87);
+  EXPECT_DOUBLE_EQ(c->friction, 0.7);
+  EXPECT_DOUBLE_EQ(c->wall_friction, 0.7);
+  EXPECT_DOUBLE_EQ(c->density, 1308);
+  EXPECT_DOUBLE_EQ(c->outputs.grid_cell, 0.008);
+  EXPECT_EQ(c->roughness, 0.0);
+  // bench-4mm: N = f (4/3) pi R^3 phi / <v_p>, with <v_p> the mean volume of diameters uniform in
+  // [0.95 d, 1.05 d], i.e. (pi/6) d^3 (1 + p^2): 7,698 (the nominal volume would give 7,718).
+  const double expected = 0.3 * (4.0 / 3.0) * kPi * std::pow(0.07, 3) * 0.6 /
+                          (kPi / 6.0 * std::pow(0.004, 3) * (1 + 0.05 * 0.05));
+  EXPECT_EQ(BedParticleCount(*c), std::llround(expected));
+  EXPECT_EQ(BedParticleCount(*c), 7698);
+}
+
+TEST(SpecValidation, WallFrictionDefaultsToFriction) {
+  v1::JobSpec s = Good();
+  s.set_friction(0.3);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok());
+  EXPECT_DOUBLE_EQ(c->wall_friction, 0.3);
+}
+
+TEST(SpecValidation, FillOutsideRange) {
+  v1::JobSpec s = Good();
+  s.set_fill(0.0);
+  ExpectRefused(s, "fill", "(0, 0.7]");
+  s.set_fill(0.71);
+  ExpectRefused(s, "fill", "(0, 0.7]");
+  s.set_fill(-1);
+  ExpectRefused(s, "fill", "(0, 0.7]");
+  s.set_fill(0.7);
+  EXPECT_TRUE(SpecToConfig(s, ServerLimits{}).ok());
+}
+
+TEST(SpecValidation, DiameterNotPositive) {
+  v1::JobSpec s = Good();
+  s.set_d(0.0);
+  ExpectRefused(s, "d =", "[0.0005, 0.008] m");
+  s.set_d(-0.004);
+  ExpectRefused(s, "d =", "[0.0005, 0.008] m");
+}
+
+TEST(SpecValidation, NegativeRpmAndRoughness) {
+  v1::JobSpec s = Good();
+  s.set_rpm(-1);
+  ExpectRefused(s, "rpm", "[0.5, 60] rpm");
+  s = Good();
+  s.set_roughness(-0.001);
+  ExpectRefused(s, "roughness", "[0.00025, 0.006] m (or 0 for a smooth wall)");
+  s.set_roughness(0.002);
+  EXPECT_TRUE(SpecToConfig(s, ServerLimits{}).ok());
+}
+
+TEST(SpecValidation, NanAndInfinityAnywhere) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double bad : {nan, inf, -inf}) {
+    v1::JobSpec s = Good();
+    s.set_fill(bad);
+    ExpectRefused(s, "fill", "finite");
+    s = Good();
+    s.set_roughness(bad);
+    ExpectRefused(s, "roughness", "finite");
+    s = Good();
+    s.set_rpm(bad);
+    ExpectRefused(s, "rpm", "finite");
+    s = Good();
+    s.set_d(bad);
+    ExpectRefused(s, "d ", "finite");
+    s = Good();
+    s.set_collision_time(bad);
+    ExpectRefused(s, "collision_time", "finite");
+    s = Good();
+    s.set_dt_fraction(bad);
+    ExpectRefused(s, "dt_fraction", "finite");
+    s = Good();
+    s.mutable_outputs()->set_grid_cell(bad);
+    ExpectRefused(s, "outputs.grid_cell", "finite");
+  }
+}
+
+TEST(SpecValidation, ParticleCountAboveServerLimit) {
+  ServerLimits limits;
+  limits.max_bed_particles = 5000;
+  v1::JobSpec s = Good();  // 7,718 particles
+  StatusOr<SimConfig> c = SpecToConfig(s, limits);
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(c.status().message().find("particle count 7698"), std::string::npos) << c.status().message();
+  EXPECT_NE(c.status().message().find("limit of 5000"), std::string::npos) << c.status().message();
+}
+
+TEST(SpecValidation, WallParticleCountAboveServerLimit) {
+  ServerLimits limits;
+  limits.max_wall_particles = 100000;
+  v1::JobSpec s = Good();
+  s.set_roughness(0.00025);  // about a million wall particles
+  StatusOr<SimConfig> c = SpecToConfig(s, limits);
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("wall particle count"), std::string::npos);
+}
+
+TEST(SpecValidation, ThreadsZeroMeansTheServersShare) {
+  ServerLimits limits;
+  limits.hardware_threads = 3;
+  StatusOr<SimConfig> c = SpecToConfig(Good(), limits);
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->threads, 3);
+  v1::JobSpec s = Good();
+  s.set_threads(1);
+  EXPECT_EQ(SpecToConfig(s, limits)->threads, 1);
+}
+
+TEST(SpecValidation, EffectiveSpecRecordsEveryDefault) {
+  StatusOr<SimConfig> c = SpecToConfig(Good(), ServerLimits{});
+  ASSERT_TRUE(c.ok());
+  v1::JobSpec e = EffectiveSpec(*c, Good());
+  EXPECT_TRUE(e.has_tumbler_diameter());
+  EXPECT_DOUBLE_EQ(e.tumbler_diameter(), 0.14);
+  EXPECT_DOUBLE_EQ(e.dt_fraction(), 50);
+  EXPECT_DOUBLE_EQ(e.outputs().grid_cell(), 0.008);
+  // Feeding the effective spec back gives the same config.
+  StatusOr<SimConfig> again = SpecToConfig(e, ServerLimits{});
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(BedParticleCount(*again), BedParticleCount(*c));
+  EXPECT_DOUBLE_EQ(again->dt(), c->dt());
+}
+
+}  // namespace
+}  // namespace dem

@@ -1,0 +1,106 @@
+// Shared helpers of the service tests: tiny real jobs, scratch directories, HDF5 readers.
+#pragma once
+
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dem/v1/dem.pb.h"
+
+namespace dem::testing {
+
+// A real job that finishes in a second or two: ~160 particles of 8 mm, 60 rpm, a short window.
+inline v1::JobSpec TinySpec(double sample_revolutions = 0.02) {
+  v1::JobSpec s;
+  s.set_fill(0.05);
+  s.set_roughness(0.0);
+  s.set_rpm(60);
+  s.set_d(0.008);
+  s.set_settle_time(0.05);
+  s.set_warmup_revolutions(0.0);
+  s.set_sample_revolutions(sample_revolutions);
+  s.set_threads(1);
+  s.set_name("tiny");
+  return s;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device rd;
+    path_ = std::filesystem::temp_directory_path() /
+            ("dem-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::filesystem::path& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Polls `pred` every 20 ms until it holds or `timeout` passes.
+template <class Pred>
+bool WaitFor(Pred pred, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return pred();
+}
+
+inline double ReadDoubleAttr(hid_t file, const char* object, const char* name) {
+  double v = std::numeric_limits<double>::quiet_NaN();
+  hid_t a = H5Aopen_by_name(file, object, name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return v;
+  H5Aread(a, H5T_NATIVE_DOUBLE, &v);
+  H5Aclose(a);
+  return v;
+}
+
+inline int64_t ReadIntAttr(hid_t file, const char* object, const char* name) {
+  int64_t v = -1;
+  hid_t a = H5Aopen_by_name(file, object, name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return v;
+  H5Aread(a, H5T_NATIVE_INT64, &v);
+  H5Aclose(a);
+  return v;
+}
+
+// Dimensions of a dataset (empty if absent).
+inline std::vector<hsize_t> DatasetDims(hid_t file, const char* path) {
+  std::vector<hsize_t> dims;
+  if (H5Lexists(file, path, H5P_DEFAULT) <= 0) return dims;
+  hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+  hid_t s = H5Dget_space(d);
+  dims.resize(H5Sget_simple_extent_ndims(s));
+  H5Sget_simple_extent_dims(s, dims.data(), nullptr);
+  H5Sclose(s);
+  H5Dclose(d);
+  return dims;
+}
+
+inline std::vector<double> ReadDoubles(hid_t file, const char* path) {
+  std::vector<hsize_t> dims = DatasetDims(file, path);
+  size_t n = 1;
+  for (hsize_t d : dims) n *= d;
+  std::vector<double> out(dims.empty() ? 0 : n);
+  if (out.empty()) return out;
+  hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+  H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
+  H5Dclose(d);
+  return out;
+}
+
+}  // namespace dem::testing
