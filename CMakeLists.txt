@@ -28,6 +28,7 @@ find_package(GTest REQUIRED)
 enable_testing()
 
 add_subdirectory(proto)
+add_subdirectory(common)
 add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(client)

@@ -4,7 +4,7 @@ list(REMOVE_ITEM DEM_CLIENT_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 if(DEM_CLIENT_SOURCES)
   add_library(dem_client STATIC ${DEM_CLIENT_SOURCES})
   target_include_directories(dem_client PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(dem_client PUBLIC dem_proto gRPC::grpc++ protobuf::libprotobuf
+  target_link_libraries(dem_client PUBLIC dem_common dem_proto gRPC::grpc++ protobuf::libprotobuf
     OpenSSL::Crypto CLI11::CLI11 Threads::Threads)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)

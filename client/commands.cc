@@ -19,7 +19,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "client/job_format.h"
-#include "client/sha256.h"
+#include "common/sha256.h"
 #include "client/units.h"
 
 namespace dem::client {

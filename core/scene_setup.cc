@@ -14,23 +14,32 @@ double CapVolume(double radius, double depth) {
   return kPi * depth * depth * (3.0 * radius - depth) / 3.0;
 }
 
-// Simple cubic lattice inside the sphere, lowest nodes first.
+// Face-centred cubic lattice (nearest-neighbour distance just above d_max) inside the sphere,
+// lowest nodes first.
 Status PlaceOnLattice(const SimConfig& c, double d_max, double margin, BedPlacement* out) {
   const size_t count = out->diameter.size();
-  const double a = d_max * (1.0 + 1e-6) + margin;
+  const double s = d_max * (1.0 + 1e-6) + margin;  // nearest-neighbour distance
+  const double a = std::sqrt(2.0) * s;             // cubic cell edge
   const double reach = c.tumbler_radius - 0.5 * d_max - margin;
-  const int m = static_cast<int>(reach / a);
+  const int m = static_cast<int>(reach / a) + 1;
+  static const double kBasis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
   std::vector<Vec3> nodes;
   for (int iz = -m; iz <= m; ++iz)
     for (int iy = -m; iy <= m; ++iy)
-      for (int ix = -m; ix <= m; ++ix) {
-        const Vec3 x(ix * a, iy * a, iz * a);
-        if (x.norm() <= reach) nodes.push_back(x);
-      }
+      for (int ix = -m; ix <= m; ++ix)
+        for (const auto& b : kBasis) {
+          const Vec3 x((ix + b[0]) * a, (iy + b[1]) * a, (iz + b[2]) * a);
+          if (x.norm() <= reach) nodes.push_back(x);
+        }
   if (nodes.size() < count) {
     return InvalidArgument("fill: " + std::to_string(count) + " particles do not fit in the tumbler");
   }
-  // Stable order: by height, then y, then x (the nodes were generated in that order).
+  // Lowest first; ties broken by y then x so that the order is fixed.
+  std::sort(nodes.begin(), nodes.end(), [](const Vec3& p, const Vec3& q) {
+    if (p[2] != q[2]) return p[2] < q[2];
+    if (p[1] != q[1]) return p[1] < q[1];
+    return p[0] < q[0];
+  });
   nodes.resize(count);
   out->position = std::move(nodes);
   out->region_top_z = out->position.back()[2];

@@ -30,7 +30,7 @@ struct BedPlacement {
 // Random sequential addition in the spherical cap (inside R - r_i) whose volume holds the solid volume
 // at a loose packing of 0.3, overlap checks on a cell grid (O(1) per try, so 500k particles take
 // about a second). If the cap cannot take them (fills above ~0.5), it grows up to the whole sphere,
-// and failing that the particles go on a simple cubic lattice from the bottom up. Deterministic for
+// and failing that the particles go on a face-centred cubic lattice from the bottom up. Deterministic for
 // a seed. Errors: InvalidArgument when even the lattice cannot hold N particles.
 StatusOr<BedPlacement> PlaceBed(const SimConfig& config, int64_t count);
 

@@ -17,6 +17,7 @@ enum class StatusCode {
   kFailedPrecondition,
   kCancelled,          // stopped on request
   kAborted,            // a stability guard stopped the run; the message names cause and step
+  kUnavailable,        // the server is going away; retry later
   kInternal,
 };
 

@@ -7,7 +7,7 @@ if(NOT DEM_SERVER_SOURCES)
 endif()
 add_library(dem_server STATIC ${DEM_SERVER_SOURCES})
 target_include_directories(dem_server PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_C_INCLUDE_DIRS})
-target_link_libraries(dem_server PUBLIC dem_core dem_proto gRPC::grpc++ gRPC::grpc++_reflection
+target_link_libraries(dem_server PUBLIC dem_core dem_common dem_proto gRPC::grpc++ gRPC::grpc++_reflection
   protobuf::libprotobuf spdlog::spdlog SQLite::SQLite3 OpenSSL::Crypto ${HDF5_C_LIBRARIES} ${HDF5_C_HL_LIBRARIES} ${HDF5_HL_LIBRARIES}
   nlohmann_json::nlohmann_json Threads::Threads)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)

@@ -50,6 +50,8 @@ class JobQueue::Observer : public RunObserver {
     std::lock_guard<std::mutex> lock(queue_->mu_);
     *entry_->job.mutable_progress() = *out;
     queue_->PushEvent(*entry_, std::move(ev));
+    // About once a second: cheap for SQLite, and it keeps the event numbering durable.
+    (void)queue_->store_->Update(entry_->job);
   }
 
   void OnFrame(const FieldFrame& f) override {
@@ -110,6 +112,7 @@ StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
       ++requeued;
       (void)q->store_->Update(job);
     }
+    entry->next_seq = job.last_event_seq() + 1;
     entry->job = std::move(job);
     v1::JobEvent ev;
     ev.set_state(entry->job.state());
@@ -151,6 +154,7 @@ std::string JobQueue::ResultPath(const std::string& id) const {
 }
 
 void JobQueue::PushEvent(Entry& entry, v1::JobEvent event) {
+  entry.job.set_last_event_seq(entry.next_seq);
   event.set_seq(entry.next_seq++);
   entry.events.push_back(std::move(event));
   while (entry.events.size() > options_.max_events_per_job) entry.events.pop_front();
@@ -162,12 +166,12 @@ void JobQueue::SetState(Entry& entry, v1::JobState state, const std::string& mes
   entry.job.set_message(message);
   if (state == v1::JOB_STATE_RUNNING) entry.job.set_started_unix_s(UnixNow());
   if (IsTerminal(state)) entry.job.set_finished_unix_s(UnixNow());
-  Status s = store_->Update(entry.job);
-  if (!s.ok()) spdlog::error("job {}: {}", entry.job.id(), s.message());
   v1::JobEvent ev;
   ev.set_state(state);
   ev.set_message(message);
   PushEvent(entry, std::move(ev));
+  Status s = store_->Update(entry.job);
+  if (!s.ok()) spdlog::error("job {}: {}", entry.job.id(), s.message());
 }
 
 StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
@@ -182,12 +186,12 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
   job.set_particle_count(BedParticleCount(*config));
   job.set_wall_particle_count(EstimatedWallParticleCount(*config));
   std::lock_guard<std::mutex> lock(mu_);
-  if (shutting_down_) return Status(StatusCode::kFailedPrecondition, "server is shutting down");
-  Status s = store_->Insert(&job);
-  if (!s.ok()) return s;
+  if (shutting_down_) return Status(StatusCode::kUnavailable, "server is shutting down");
   v1::JobEvent ev;
   ev.set_state(v1::JOB_STATE_QUEUED);
-  PushEvent(*entry, std::move(ev));
+  PushEvent(*entry, std::move(ev));  // before Insert, so the stored record counts this event
+  Status s = store_->Insert(&job);
+  if (!s.ok()) return s;
   jobs_[job.id()] = entry;
   pending_.push_back(job.id());
   work_cv_.notify_one();
@@ -259,7 +263,10 @@ Status JobQueue::Watch(const std::string& id, uint64_t from_seq,
       if (batch.empty() && ended && !entry->events.empty() && next >= entry->next_seq) {
         batch.push_back(entry->events.back());
       }
-      if (shutting_down_ && batch.empty()) return Status(StatusCode::kCancelled, "server is shutting down");
+      if (shutting_down_ && batch.empty()) {
+        return Status(StatusCode::kUnavailable, "server is shutting down; resume with from_seq = " +
+                                                     std::to_string(next));
+      }
     }
     for (const v1::JobEvent& ev : batch) {
       if (!write(ev)) return Status::Ok();

@@ -5,7 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/result_writer.h"
-#include "server/sha256.h"
+#include "common/sha256.h"
 #include "server/spec_validation.h"
 
 namespace dem {

@@ -11,7 +11,7 @@
 #include <sstream>
 #include <vector>
 
-#include "client/sha256.h"
+#include "common/sha256.h"
 
 namespace dem::client {
 namespace {

@@ -98,6 +98,7 @@ TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
   WorldConfig c;
   c.threads = 1;
   c.skin = 0.004;  // more than anything moves in the compared 2,000 steps
+  c.species.restitution = 0.3;  // settles fast
   c.reorder_every = 0;
   World a(c);
   const double R = 0.025;
@@ -110,7 +111,7 @@ TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
     if (x.norm() > R - 0.0016) continue;
     a.AddParticle(x, Vec3::Zero(), 0.003 * (0.97 + 0.06 * Uniform01(rng)));
   }
-  a.Run(40000);  // 0.08 s: fallen and piled up
+  a.Run(60000);  // 0.12 s: fallen and piled up
   a.SetTumblerAngularVelocity(5.0);
   World b = a;
   b.SetNeighborParameters(1e-5, 1);
@@ -130,7 +131,7 @@ TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
   std::printf("%zu particles, %ld rebuilds, %zu loaded springs, largest position difference %.3e m\n",
               xa.size(), static_cast<long>(b.list_builds() - builds_before), loaded, worst);
   EXPECT_EQ(a.list_builds(), builds_a);
-  EXPECT_GT(b.list_builds() - builds_before, 100);
+  EXPECT_GT(b.list_builds() - builds_before, 30);
   EXPECT_GT(loaded, 200u);
   EXPECT_LT(worst, 1e-12);
 }

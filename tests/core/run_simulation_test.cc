@@ -3,10 +3,12 @@
 #include "core/run.h"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "core/rough_wall.h"
 #include "core/sim_config.h"
 
 namespace dem {
@@ -87,6 +89,60 @@ TEST(RunSimulationTest, CoarseTimeStepIsAbortedNamingTheStep) {
   EXPECT_EQ(r.status().code(), StatusCode::kAborted);
   EXPECT_NE(r.status().message().find("step"), std::string::npos) << r.status().message();
   EXPECT_NE(r.status().message().find("dt_fraction"), std::string::npos);
+}
+
+// Sense of rotation (SPEC "Geometry and frame"): the free surface flows from y > 0 to y < 0, so the
+// wall drags the bed up on the y > 0 side and the bed's centre of mass moves to y > 0, its surface
+// sloping up towards +y.
+TEST(RunSimulationTest, BedRisesOnThePositiveYSide) {
+  SimConfig c;
+  c.tumbler_radius = 0.04;
+  c.d = 0.006;
+  c.fill = 0.3;
+  c.rpm = 30.0;
+  c.collision_time = 2e-4;  // softer, fewer steps; the sense of rotation does not depend on it
+  c.settle_time = 0.15;
+  c.warmup_revolutions = 0.15;
+  c.sample_revolutions = 0.01;
+  c.threads = 1;
+  StatusOr<RunOutput> r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const RunOutput& o = *r;
+  double mean_y = 0.0, top_pos = -1.0, top_neg = -1.0;
+  for (int64_t i = 0; i < o.particle_count; ++i) {
+    const double y = o.position[3 * i + 1], z = o.position[3 * i + 2];
+    mean_y += y / static_cast<double>(o.particle_count);
+    // Highest particle in bands at y = +-R/3.
+    if (std::abs(y - c.tumbler_radius / 3) < c.d) top_pos = std::max(top_pos, z + 1.0);
+    if (std::abs(y + c.tumbler_radius / 3) < c.d) top_neg = std::max(top_neg, z + 1.0);
+  }
+  std::printf("centre of mass y = %.4f m, surface at y = +R/3: %.4f m, at -R/3: %.4f m\n", mean_y,
+              top_pos - 1.0, top_neg - 1.0);
+  EXPECT_GT(mean_y, 0.05 * c.tumbler_radius);
+  EXPECT_GT(top_pos, top_neg + 2.0 * c.d);
+}
+
+TEST(RunSimulationTest, RoughWallScene) {
+  SimConfig c = SmallScene();
+  c.roughness = 0.004;
+  c.settle_time = 0.05;
+  c.warmup_revolutions = 0.0;
+  c.sample_revolutions = 0.005;
+  StatusOr<RunOutput> r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const double hex = HexagonalWallCount(c.tumbler_radius + 0.5 * c.roughness, c.roughness);
+  EXPECT_GE(static_cast<double>(r->wall_particle_count), 0.9 * hex);
+  int touching = 0;
+  for (int64_t i = 0; i < r->particle_count; ++i) {
+    const double x = r->position[3 * i], y = r->position[3 * i + 1], z = r->position[3 * i + 2];
+    const double rho = std::sqrt(x * x + y * y + z * z);
+    ASSERT_TRUE(std::isfinite(rho));
+    // Between wall spheres a bed particle reaches a little beyond R - r, never beyond R.
+    EXPECT_LT(rho, c.tumbler_radius);
+    if (rho > c.tumbler_radius - 0.5 * r->diameter[i] - 0.2 * c.roughness) ++touching;
+  }
+  EXPECT_GT(touching, 10);  // the bed rests on the wall spheres
+  EXPECT_LT(r->max_overlap_ratio, 0.05);
 }
 
 }  // namespace

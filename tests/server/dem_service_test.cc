@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "server/sha256.h"
+#include "common/sha256.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -56,7 +56,7 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   }).ok());
   EXPECT_GE(chunks, 1);
   EXPECT_EQ(static_cast<int64_t>(bytes.size()), total);
-  EXPECT_EQ(Sha256Hex(bytes), sha);
+  EXPECT_EQ(Sha256::Hex(bytes), sha);
   EXPECT_EQ(bytes.substr(1, 3), "HDF");
 
   // Resume from an offset: the rest only.

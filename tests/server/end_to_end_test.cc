@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "server/sha256.h"
+#include "common/sha256.h"
 #include "tests/server/test_util.h"
 
 namespace dem {

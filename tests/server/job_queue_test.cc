@@ -141,6 +141,7 @@ TEST(JobQueue, WatchReplaysFromSequenceNumber) {
 TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
   testing::TempDir dir;
   std::string done_id, interrupted_id, queued_id, sha;
+  uint64_t last_seq = 0;
   {
     auto q = OpenQueue(dir);
     q->Start();
@@ -156,6 +157,8 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
     ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, interrupted_id) == v1::JOB_STATE_RUNNING; }, seconds(30)));
     q->Shutdown();  // as on SIGTERM: the running job is interrupted
     EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_RUNNING);
+    last_seq = q->Get(interrupted_id)->last_event_seq();
+    EXPECT_GE(last_seq, 2u);
   }
   auto q = OpenQueue(dir);
   EXPECT_EQ(StateOf(*q, done_id), v1::JOB_STATE_SUCCEEDED);
@@ -163,7 +166,17 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
   EXPECT_TRUE(q->Result(done_id).ok());
   EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_QUEUED);
   EXPECT_EQ(StateOf(*q, queued_id), v1::JOB_STATE_QUEUED);
+  // Event numbering goes on where it stopped: a watcher resuming from last_seq + 1 misses nothing.
+  EXPECT_EQ(q->Get(interrupted_id)->last_event_seq(), last_seq + 1);
   q->Start();
+  std::vector<v1::JobEvent> resumed;
+  ASSERT_TRUE(q->Watch(interrupted_id, last_seq + 1,
+                       [&](const v1::JobEvent& e) { resumed.push_back(e); return true; },
+                       [] { return false; }).ok());
+  ASSERT_FALSE(resumed.empty());
+  EXPECT_EQ(resumed.front().seq(), last_seq + 1);
+  EXPECT_EQ(resumed.front().state(), v1::JOB_STATE_QUEUED);
+  EXPECT_EQ(resumed.back().state(), v1::JOB_STATE_SUCCEEDED);
   ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, queued_id) == v1::JOB_STATE_SUCCEEDED; }, seconds(180)));
   EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_SUCCEEDED);
   EXPECT_EQ(q->Get(interrupted_id)->attempts(), 2);

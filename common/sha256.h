@@ -1,13 +1,16 @@
-// Incremental SHA-256 (OpenSSL EVP) for verifying a result while it streams in.
+// SHA-256 (OpenSSL EVP), lowercase hex: the checksum demd publishes for a result and demctl verifies
+// while the file streams in. Shared by server/ and client/.
 #pragma once
 
 #include <memory>
 #include <string>
 #include <string_view>
 
+#include "core/status.h"
+
 struct evp_md_ctx_st;
 
-namespace dem::client {
+namespace dem {
 
 class Sha256 {
  public:
@@ -29,4 +32,6 @@ class Sha256 {
   std::unique_ptr<evp_md_ctx_st, Deleter> ctx_;
 };
 
-}  // namespace dem::client
+StatusOr<std::string> Sha256HexOfFile(const std::string& path);
+
+}  // namespace dem

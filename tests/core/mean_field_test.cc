@@ -1,0 +1,55 @@
+// Mean-field accumulator on synthetic snapshots with known answers, and the free-surface fit.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/mean_field_accumulator.h"
+#include "core/sim_config.h"
+
+namespace dem {
+namespace {
+
+TEST(MeanFieldTest, MassWeightedVelocityCompacityAndValidity) {
+  const double R = 0.05, h = 0.01;
+  MeanFieldAccumulator acc(R, h);
+  EXPECT_EQ(acc.n() % 2, 1);
+  Particles p;
+  // Two particles in the central cell (centred at the origin), masses 1:8.
+  p.Add(Vec3(0.001, 0, 0), Vec3(1, 0, 0), Vec3::Zero(), 0.002, 1000.0);
+  p.Add(Vec3(-0.001, 0.002, 0), Vec3(0, 1, 0), Vec3::Zero(), 0.004, 1000.0);
+  acc.Accumulate(p);
+  p.v[0] = Vec3(3, 0, 0);
+  acc.Accumulate(p);
+  const MeanFields f = acc.Result(0.0, 1.0);
+  const int c = acc.n() / 2;
+  const size_t k = (static_cast<size_t>(c) * f.ny + c) * f.nx + c;
+  // sum m v / sum m over both snapshots: x: (1 + 3) m1 / (2 (m1 + m2)), y: 2 m2 / (2 (m1 + m2)).
+  const double m1 = p.mass[0], m2 = p.mass[1];
+  EXPECT_NEAR(f.velocity[3 * k + 0], 4.0 * m1 / (2.0 * (m1 + m2)), 1e-12);
+  EXPECT_NEAR(f.velocity[3 * k + 1], 2.0 * m2 / (2.0 * (m1 + m2)), 1e-12);
+  const double vol = kPi / 6.0 * (std::pow(0.002, 3) + std::pow(0.004, 3));
+  EXPECT_NEAR(f.compacity[k], vol / (h * h * h), 1e-12);
+  EXPECT_EQ(f.samples[k], 4);
+  EXPECT_EQ(f.valid[k], 1);
+  EXPECT_EQ(f.valid[0], 0);  // a corner cell of the cube
+  EXPECT_NEAR(f.origin[0], -c * h, 1e-15);
+}
+
+TEST(MeanFieldTest, FreeSurfaceAngleFromASyntheticSlice) {
+  // A bed with a plane surface z = tan(30 deg) y - 0.01 on a 1 mm grid.
+  const double R = 0.05, h = 0.001, origin = -0.05;
+  const int n = 101;
+  std::vector<float> comp(n * n), vy(n * n, 0.1f), vz(n * n, 0.0f);
+  const double slope = std::tan(30.0 * kPi / 180.0);
+  for (int iy = 0; iy < n; ++iy)
+    for (int iz = 0; iz < n; ++iz) {
+      const double y = origin + iy * h, z = origin + iz * h;
+      comp[iy * n + iz] = (z < slope * y - 0.01) ? 0.6f : 0.0f;
+    }
+  const FreeSurface fs = FreeSurfaceFromSlice(comp, vy, vz, n, n, origin, h, R);
+  EXPECT_NEAR(fs.angle_of_repose_deg, 30.0, 1.0);
+  EXPECT_NEAR(fs.surface_speed_m_s, 0.1, 1e-6);
+}
+
+}  // namespace
+}  // namespace dem
