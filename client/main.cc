@@ -50,7 +50,7 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions, "(0, 1000]; default 1");
   AddText(submit, "--seed", "UINT", f.seed, "random seed, unsigned integer; default 1");
   AddText(submit, "--collision-time", "TIME", f.collision_time, "binary collision time, [10us, 10ms]; default 1e-4s");
-  AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction, "collision time / time step, [2, 1000]; default 50");
+  AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction, "collision time / time step, [1, 1000]; default 50");
   AddText(submit, "--restitution", "NUMBER", f.restitution, "normal restitution, (0, 1]; default 0.87");
   AddText(submit, "--friction", "NUMBER", f.friction, "particle-particle friction, [0, 2]; default 0.7");
   AddText(submit, "--wall-friction", "NUMBER", f.wall_friction, "particle-wall friction, [0, 2]; default = friction");

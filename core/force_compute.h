@@ -3,7 +3,8 @@
 // inner loop. The loop itself knows nothing of the law beyond its inputs: the pair geometry, reduced
 // mass, relative velocity at the contact point and the stored history.
 //
-// Threads without atomics, deterministic: thread t owns the contiguous rows [i0, i1) (static split)
+// Threads without atomics, deterministic: thread t owns the contiguous rows [i0, i1) (a fixed split
+// balanced by pair count, see BalancedShare)
 // and writes forces of particles in its own range straight into Particles::f; a reaction on a particle
 // j >= i1 (only higher indices occur: the list is a half list with j > i) goes to the thread's private
 // buffer. After a barrier, each thread adds into its own range the buffers of the lower threads in
@@ -28,6 +29,30 @@ namespace dem {
 inline void StaticShare(size_t n, int t, int nt, size_t* begin, size_t* end) {
   *begin = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
   *end = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
+}
+
+// [begin, end) of thread t's share of the rows of a CSR list, balanced by work (one unit per row
+// plus one per entry) rather than by row count: the dense bottom of the bed has more contacts per
+// particle than the loose flowing layer, and the rows are sorted by height.
+inline void BalancedShare(const std::vector<uint32_t>& start, size_t n, int t, int nt,
+                          size_t* begin, size_t* end) {
+  auto first_at = [&](int k) -> size_t {
+    if (k <= 0) return 0;
+    if (k >= nt) return n;
+    const double target = static_cast<double>(start[n] + n) * k / nt;
+    size_t lo = 0, hi = n;  // smallest i with start[i] + i >= target
+    while (lo < hi) {
+      const size_t mid = (lo + hi) / 2;
+      if (static_cast<double>(start[mid] + mid) < target) {
+        lo = mid + 1;
+      } else {
+        hi = mid;
+      }
+    }
+    return lo;
+  };
+  *begin = first_at(t);
+  *end = first_at(t + 1);
 }
 
 // The paper's law for a bed pair; kFriction = false drops the tangential spring and all torques.
@@ -63,17 +88,13 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
                                  int threads) {
   constexpr bool kRot = Evaluator::kTangential;
   const size_t n = p.size();
-  if (buffers_.size() != static_cast<size_t>(threads) || (threads > 1 && buffers_[0].f.size() != n)) {
-    buffers_.assign(threads, Buffer());
-    if (threads > 1) {
-      for (Buffer& b : buffers_) {
-        b.f.assign(n, Vec3::Zero());
-        if (kRot) b.torque.assign(n, Vec3::Zero());
-      }
+  // Private buffers (threads > 1 only), kept zero between calls: the reduction clears what it reads.
+  if (buffers_.size() != static_cast<size_t>(threads)) buffers_.assign(threads, Buffer());
+  if (threads > 1) {
+    for (Buffer& b : buffers_) {
+      if (b.f.size() != n) b.f.assign(n, Vec3::Zero());
+      if (kRot && b.torque.size() != n) b.torque.assign(n, Vec3::Zero());
     }
-  }
-  if (kRot && threads > 1 && buffers_[0].torque.size() != n) {
-    for (Buffer& b : buffers_) b.torque.assign(n, Vec3::Zero());
   }
   const uint32_t* start = list.start_.data();
   const uint32_t* cols = list.j_.data();
@@ -85,7 +106,7 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
     const int t = omp_get_thread_num();
     const int nt = omp_get_num_threads();
     size_t i0, i1;
-    StaticShare(n, t, nt, &i0, &i1);
+    BalancedShare(list.start_, n, t, nt, &i0, &i1);
     Buffer& buf = buffers_[t];
     for (size_t i = i0; i < i1; ++i) {
       p.f[i].setZero();
@@ -106,12 +127,14 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
         const double rsum = ri + p.radius[j];
         const double d2 = d.squaredNorm();
         if (d2 >= rsum * rsum) {
-          if (kRot) zeta[s].setZero();  // separated: the next contact starts a fresh spring
+          // Separated: the next contact starts a fresh spring. Test before writing, so that the
+          // many listed-but-apart pairs cost a read, not a store.
+          if (kRot && !zeta[s].isZero(0.0)) zeta[s].setZero();
           continue;
         }
-        const double dist = std::sqrt(d2);
-        const Vec3 nv = d / dist;
-        const double delta = rsum - dist;
+        const double inv_dist = 1.0 / std::sqrt(d2);
+        const Vec3 nv = d * inv_dist;
+        const double delta = rsum - d2 * inv_dist;
         const double mj = p.mass[j];
         const double m_eff = mi * mj / (mi + mj);
         Vec3 v_rel = vi - p.v[j];

@@ -20,19 +20,44 @@ class VelocityVerlet {
   double dt() const { return dt_; }
   const Vec3& gravity() const { return gravity_; }
 
-  // First half kick and drift; returns max |x - x_ref|^2.
+  // First half kick and drift; returns max |x - x_ref|^2. Plain restrict-qualified loops over the
+  // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
   template <bool kRotation>
   double KickDrift(Particles& p, const std::vector<Vec3>& x_ref, int threads) const {
-    const double h = 0.5 * dt_;
+    const double h = 0.5 * dt_, dt = dt_;
+    const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     const int64_t n = static_cast<int64_t>(p.size());
+    double* __restrict x = p.x.data()->data();
+    double* __restrict v = p.v.data()->data();
+    double* __restrict w = p.w.data()->data();
+    const double* __restrict f = p.f.data()->data();
+    const double* __restrict t = p.torque.data()->data();
+    const double* __restrict xr = x_ref.data()->data();
+    const double* __restrict im = p.inv_mass.data();
+    const double* __restrict ii = p.inv_inertia.data();
     double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1) \
+#pragma omp parallel for simd schedule(static) num_threads(threads) if (threads > 1) \
     reduction(max : max_d2)
     for (int64_t i = 0; i < n; ++i) {
-      p.v[i] += h * (p.f[i] * p.inv_mass[i] + gravity_);
-      p.x[i] += dt_ * p.v[i];
-      if (kRotation) p.w[i] += (h * p.inv_inertia[i]) * p.torque[i];
-      max_d2 = std::max(max_d2, (p.x[i] - x_ref[i]).squaredNorm());
+      const double hm = h * im[i];
+      const double v0 = v[3 * i] + hm * f[3 * i] + h * g0;
+      const double v1 = v[3 * i + 1] + hm * f[3 * i + 1] + h * g1;
+      const double v2 = v[3 * i + 2] + hm * f[3 * i + 2] + h * g2;
+      v[3 * i] = v0;
+      v[3 * i + 1] = v1;
+      v[3 * i + 2] = v2;
+      x[3 * i] += dt * v0;
+      x[3 * i + 1] += dt * v1;
+      x[3 * i + 2] += dt * v2;
+      if (kRotation) {
+        const double hi = h * ii[i];
+        w[3 * i] += hi * t[3 * i];
+        w[3 * i + 1] += hi * t[3 * i + 1];
+        w[3 * i + 2] += hi * t[3 * i + 2];
+      }
+      const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
+                   d2 = x[3 * i + 2] - xr[3 * i + 2];
+      max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
     }
     return max_d2;
   }
@@ -41,11 +66,26 @@ class VelocityVerlet {
   template <bool kRotation>
   void Kick(Particles& p, int threads) const {
     const double h = 0.5 * dt_;
+    const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     const int64_t n = static_cast<int64_t>(p.size());
-#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+    double* __restrict v = p.v.data()->data();
+    double* __restrict w = p.w.data()->data();
+    const double* __restrict f = p.f.data()->data();
+    const double* __restrict t = p.torque.data()->data();
+    const double* __restrict im = p.inv_mass.data();
+    const double* __restrict ii = p.inv_inertia.data();
+#pragma omp parallel for simd schedule(static) num_threads(threads) if (threads > 1)
     for (int64_t i = 0; i < n; ++i) {
-      p.v[i] += h * (p.f[i] * p.inv_mass[i] + gravity_);
-      if (kRotation) p.w[i] += (h * p.inv_inertia[i]) * p.torque[i];
+      const double hm = h * im[i];
+      v[3 * i] += hm * f[3 * i] + h * g0;
+      v[3 * i + 1] += hm * f[3 * i + 1] + h * g1;
+      v[3 * i + 2] += hm * f[3 * i + 2] + h * g2;
+      if (kRotation) {
+        const double hi = h * ii[i];
+        w[3 * i] += hi * t[3 * i];
+        w[3 * i + 1] += hi * t[3 * i + 1];
+        w[3 * i + 2] += hi * t[3 * i + 2];
+      }
     }
   }
 

@@ -50,9 +50,9 @@ class NeighborList {
   // copied from the old list. `threads` >= 1.
   void Build(const Particles& p, const std::vector<uint32_t>& previous_index, int threads);
 
-  // Largest squared displacement since the last build (used by the integrator's trigger).
+  // Positions at the last build; the integrator's drift returns the largest squared displacement
+  // from them, and NeedsRebuild turns it into the rebuild decision (some particle moved > skin/2).
   const std::vector<Vec3>& reference_positions() const { return x_ref_; }
-  // True when some particle moved more than skin/2 since the build.
   bool NeedsRebuild(double max_displacement2) const {
     return max_displacement2 > 0.25 * skin_ * skin_;
   }

@@ -1,8 +1,8 @@
 // RunSimulation: the protocol of SPEC "Protocol" on top of World.
 //   1. Place N = BedParticleCount particles at random (core/scene_setup.h), build the wall.
 //   2. Settle under gravity without rotation until the bed is at rest (mean kinetic energy per
-//      particle below kRestFraction m g d, checked at every guard interval once the particles have
-//      had time to fall through the placement region) or settle_time is reached.
+//      particle below 1e-3 m g d, checked at every guard interval once the particles have had time
+//      to fall through the placement region) or settle_time is reached.
 //   3. Rotate warmup_revolutions, then sample_revolutions while the analyzers accumulate.
 // Every kGuardInterval steps: stability guards, the stop request, progress (about once per second).
 #include "core/run.h"
@@ -30,7 +30,10 @@ namespace dem {
 namespace {
 
 constexpr int kGuardInterval = 200;      // steps between guard checks, stop polls, progress
-constexpr double kRestFraction = 1e-4;   // settled: mean KE per particle < this x m g d
+// Settled: mean KE per particle < kRestFraction m g d, i.e. rms speed below sqrt(2e-3 g d) (9 mm/s for
+// d = 4 mm), a few percent of the wall speed omega R (0.11 m/s at 15 rpm): what creeps on below that
+// is erased by the first fraction of a revolution anyway.
+constexpr double kRestFraction = 1e-3;
 constexpr double kSkinFraction = 0.2;    // Verlet skin / largest diameter
 constexpr int64_t kParticlesPerThread = 2000;
 
@@ -96,6 +99,12 @@ class Driver {
       if (done(kinetic_energy_)) break;
     }
     return Status::Ok();
+  }
+
+  // A last report when the run is complete (step == total_steps).
+  void Finish() {
+    total_steps_ = world_->step_count();
+    Report(true);
   }
 
   void set_total_steps(int64_t total) { total_steps_ = total; }
@@ -275,6 +284,7 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
       [](double) { return false; });
   if (!s.ok()) return s;
   const double sample_wall = Seconds(sample_start, Clock::now());
+  driver.Finish();
 
   RunOutput out;
   out.particle_count = n;
