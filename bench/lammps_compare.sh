@@ -22,8 +22,8 @@ cd "$work"
 # so its rotating warm-up is shorter by that much; dt = tc/50 = 2e-6 s, 15 rpm = 0.25 rev/s.
 steps_per_rev=2000000
 settle_steps=200000
-warm_steps=$(python3 -c "print(max(0, round(($warm_rev - 0.1) * $steps_per_rev)))")
-sample_steps=$(python3 -c "print(round($sample_rev * $steps_per_rev))")
+warm_steps=$(/usr/bin/python3 -c "print(max(0, round(($warm_rev - 0.1) * $steps_per_rev)))")
+sample_steps=$(/usr/bin/python3 -c "print(round($sample_rev * $steps_per_rev))")
 if [ ! -f final.data ]; then
   cp "$peers"/*.in "$peers"/*.py .
   /usr/bin/time -v -o lammps_settle.time mpirun --allow-run-as-root -np 2 lmp -in tumbler.in \
@@ -42,11 +42,11 @@ cat > bench4mm.json <<JSON
 JSON
 /usr/bin/time -v -o ours.time "$root/build/server/demd" run --spec bench4mm.json --out ours.h5 > ours.log 2>&1
 
-ours=$(python3 "$root/bench/observables.py" ours ours.h5)
-lmp=$(python3 "$root/bench/observables.py" lammps dump.sample --grid ours.h5)
+ours=$(/usr/bin/python3 "$root/bench/observables.py" ours ours.h5)
+lmp=$(/usr/bin/python3 "$root/bench/observables.py" lammps dump.sample --grid ours.h5)
 echo "ours:   $ours"
 echo "lammps: $lmp"
-python3 - "$ours" "$lmp" <<'PY'
+/usr/bin/python3 - "$ours" "$lmp" <<'PY'
 import json, sys
 o, l = json.loads(sys.argv[1]), json.loads(sys.argv[2])
 da = o["angle_of_repose_deg"] - l["angle_of_repose_deg"]

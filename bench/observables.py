@@ -7,8 +7,9 @@
 Binning matches core's mean-field accumulator: each particle's volume and mass-weighted velocity go
 to the cell that holds its centre. Prints JSON: dynamic angle of repose (degrees, from a straight-line
 fit of the 0.3 iso-compacity free surface z(y) in the equatorial slab, |y| <= 0.6 of the section
-radius) and the mean speed of the free surface at the equator (cells within one cell below the
-surface, |y| <= 0.02 m)."""
+radius) and the mean speed of the free surface at the equator: the column speed |v| interpolated
+linearly in z at the free-surface height, over the columns with |y| <= 0.02 m (also reported 2 mm
+below the surface, the depth core/field_analysis uses for its surface speed)."""
 import json
 import sys
 
@@ -69,7 +70,7 @@ def observables(fl, level=0.3):
         slab = np.abs(x) == np.abs(x).min()
     comp = fl["comp"][:, :, slab].mean(axis=2)   # (nz, ny)
     vel = fl["vel"][:, :, slab, :].mean(axis=2)  # (nz, ny, 3)
-    ys, zs, speeds = [], [], []
+    ys, zs, speeds, speeds_2mm = [], [], [], []
     for j, yj in enumerate(y):
         col = comp[:, j]
         above = np.nonzero(col >= level)[0]
@@ -85,11 +86,16 @@ def observables(fl, level=0.3):
             ys.append(yj)
             zs.append(zc)
         if abs(yj) <= 0.02:
-            speeds.append(np.linalg.norm(vel[k, j]))
+            # Interpolated at the surface height rather than the top dense cell's value, which
+            # depends on where the surface sits inside that cell.
+            column_speed = np.linalg.norm(vel[:, j, :], axis=1)
+            speeds.append(np.interp(zc, z, column_speed))
+            speeds_2mm.append(np.interp(zc - 0.002, z, column_speed))
     slope = np.polyfit(ys, zs, 1)[0] if len(ys) >= 3 else float("nan")
     return dict(angle_of_repose_deg=float(np.degrees(np.arctan(abs(slope)))),
                 surface_slope_sign=float(np.sign(slope)),
                 surface_speed_m_s=float(np.mean(speeds)) if speeds else float("nan"),
+                speed_2mm_below_surface_m_s=float(np.mean(speeds_2mm)) if speeds_2mm else float("nan"),
                 surface_points=len(ys), samples=fl["samples"], grid_cell_m=h)
 
 

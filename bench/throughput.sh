@@ -3,7 +3,8 @@
 # bench-4mm (smooth) and bench-4mm-rough2 (2 mm wall particles) with `demd run` and with LAMMPS
 # (../shared/peers/lammps). Prints bed particle-steps per second in the rotating phase and the ratio.
 #
-# Usage: bench/throughput.sh [WORK_DIR]     (env: NRUN = timed steps, default 20000)
+# Usage: bench/throughput.sh [WORK_DIR]     (env: NRUN = timed steps, default 20000;
+#        DEMD = a demd binary to time instead of building build/server/demd)
 # LAMMPS needs a settled bed: the script reuses WORK_DIR/final.data (e.g. from lammps_compare.sh)
 # or makes one (about 5 minutes on 2 quiet cores).
 set -euo pipefail
@@ -14,18 +15,18 @@ nrun=${NRUN:-20000}
 mkdir -p "$work"
 cd "$work"
 "$root/scripts/install-deps" --with-lammps
-"$root/scripts/build" demd
+if [ -z "${DEMD:-}" ]; then "$root/scripts/build" demd; DEMD=$root/build/server/demd; fi
 cp "$peers"/*.in "$peers"/*.py .
 if [ ! -f final.data ]; then
   mpirun --allow-run-as-root -np 2 lmp -in tumbler.in -var nsettle 150000 -var nrun 50000 \
     -var dataout final.data -log none >/dev/null
 fi
-[ -f rough2.data ] || python3 add_rough_wall.py final.data rough2.data 0.07 0.002 > rough2.log
+[ -f rough2.data ] || /usr/bin/python3 add_rough_wall.py final.data rough2.data 0.07 0.002 > rough2.log
 
 lammps_rate() {  # input data -> bed particle-steps/s from "Loop time of T on 2 procs for N steps with A atoms"
   local out
   out=$(mpirun --allow-run-as-root -np 2 lmp -in "$1" -var data "$2" -var nrun "$nrun" -log none)
-  python3 - "$out" 7809 <<'PY'
+  /usr/bin/python3 - "$out" 7809 <<'PY'
 import re, sys
 m = re.findall(r"Loop time of ([0-9.e+-]+) on \d+ procs for (\d+) steps", sys.argv[1])
 t, n = float(m[-1][0]), int(m[-1][1])
@@ -34,13 +35,13 @@ PY
 }
 
 ours_rate() {  # roughness -> bed particle-steps/s over the sampling window
-  cat > ours.json <<JSON
+  cat > tp_ours.json <<JSON
 {"fill": 0.3, "roughness": $1, "rpm": 15, "d": 0.004, "settleTime": 0.5, "warmupRevolutions": 0.02,
- "sampleRevolutions": $(python3 -c "print($nrun / 2000000)"), "threads": 2,
+ "sampleRevolutions": $(/usr/bin/python3 -c "print($nrun / 2000000)"), "threads": 2,
  "outputs": {"meanFields": false, "finalParticles": false}}
 JSON
-  "$root/build/server/demd" run --spec ours.json --out ours.h5 >ours.log 2>&1
-  h5dump -a /summary/particle_steps_per_second ours.h5 | awk '/\(0\):/ {print $2}'
+  "$DEMD" run --spec tp_ours.json --out tp_ours.h5 >tp_ours.log 2>&1
+  h5dump -a /summary/particle_steps_per_second tp_ours.h5 | awk '/\(0\):/ {print $2}'
 }
 
 cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
@@ -49,5 +50,5 @@ printf "%-18s %16s %16s %8s\n" scene "demd p-steps/s" "LAMMPS p-steps/s" ratio
 for scene in smooth rough2; do
   if [ $scene = smooth ]; then l=$(lammps_rate bench.in final.data); o=$(ours_rate 0)
   else l=$(lammps_rate bench_rough.in rough2.data); o=$(ours_rate 0.002); fi
-  printf "%-18s %16.4g %16.4g %8.2f\n" "bench-4mm-$scene" "$o" "$l" "$(python3 -c "print($o / $l)")"
+  printf "%-18s %16.4g %16.4g %8.2f\n" "bench-4mm-$scene" "$o" "$l" "$(/usr/bin/python3 -c "print($o / $l)")"
 done

@@ -6,6 +6,12 @@ if(DEM_CLIENT_SOURCES)
   target_include_directories(dem_client PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(dem_client PUBLIC dem_common dem_proto gRPC::grpc++ protobuf::libprotobuf
     OpenSSL::Crypto CLI11::CLI11 Threads::Threads)
+  # `demctl plot` runs plot/dem_plot.py: copied next to the demctl executable, with the source
+  # tree's copy as the last resort (client/commands.h FindPlotScript).
+  target_compile_definitions(dem_client PRIVATE
+    DEM_PLOT_SOURCE="${CMAKE_CURRENT_SOURCE_DIR}/plot/dem_plot.py")
+  configure_file(${CMAKE_CURRENT_SOURCE_DIR}/plot/dem_plot.py ${CMAKE_CURRENT_BINARY_DIR}/dem_plot.py
+    COPYONLY)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
   add_executable(demctl main.cc)

@@ -103,4 +103,21 @@ struct FetchOptions {
 // server's, and renames it into place only if both match.
 int RunFetch(Context& ctx, const FetchOptions& options);
 
+// `demctl plot RESULT.h5 -o DIR`: runs the plotting script (client/plot/dem_plot.py, matplotlib +
+// h5py) on a local result file; it writes PNG files into DIR and prints their paths. No server.
+struct PlotOptions {
+  std::string input;
+  std::string output_dir = ".";
+};
+// The script, the first that exists of: $DEMCTL_PLOT_SCRIPT; dem_plot.py next to the demctl
+// executable (where the build puts it); ../share/tumbler_dem/dem_plot.py from it; the source tree's
+// client/plot/dem_plot.py. Empty if none exists.
+std::string FindPlotScript();
+// The interpreter: $DEMCTL_PYTHON; else /usr/bin/python3, where Debian's python3-matplotlib and
+// python3-h5py (scripts/install-deps) are importable, when it exists; else python3 on PATH.
+std::string PlotInterpreter();
+// Exit codes: 0 drawn; 2 usage (no input, not a result file); 7 the script is missing, cannot run,
+// or failed to draw (its message on stderr).
+int RunPlot(std::ostream& err, const PlotOptions& options);
+
 }  // namespace dem::client

@@ -127,6 +127,18 @@ int main(int argc, char** argv) {
   fetch->add_option("id", fetch_options.id, "job id")->required();
   fetch->add_option("-o,--output", fetch_options.output, "output file; default ID.h5");
 
+  dem::client::PlotOptions plot_options;
+  CLI::App* plot = app.add_subcommand(
+      "plot", "draw the paper's figures from a local result file as PNGs (no server; needs "
+              "python3 with matplotlib and h5py)");
+  plot->add_option("result", plot_options.input, "HDF5 result file (from fetch)")->required();
+  plot->add_option("-o,--output", plot_options.output_dir, "directory for the PNG files (created)")
+      ->capture_default_str();
+  plot->footer("Draws trajectories_top.png, trajectories_side.png, topography.png, profiles.png and\n"
+               "compacity_x0.png from what the file holds; prints each path. The script is\n"
+               "dem_plot.py next to demctl (or $DEMCTL_PLOT_SCRIPT), run by /usr/bin/python3\n"
+               "(or $DEMCTL_PYTHON).");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -140,10 +152,11 @@ int main(int argc, char** argv) {
   }
 
   if (app.get_subcommands().empty()) {
-    std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel or fetch "
-                 "(see demctl --help)\n";
+    std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel, fetch "
+                 "or plot (see demctl --help)\n";
     return dem::client::kExitUsage;
   }
+  if (*plot) return dem::client::RunPlot(std::cerr, plot_options);  // local: no channel
 
   auto channel = grpc::CreateChannel(server, grpc::InsecureChannelCredentials());
   auto stub = dem::v1::DemService::NewStub(channel);

@@ -17,7 +17,7 @@
 
 #include <Eigen/Core>
 
-#include "core/run.h"
+#include "core/mean_fields.h"
 
 namespace dem {
 

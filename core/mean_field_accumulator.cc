@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/observables.h"
 #include "core/sim_config.h"
 
 namespace dem {
@@ -91,43 +92,11 @@ FieldFrame MeanFieldAccumulator::Frame(double window_start_s, double window_end_
         fr.slice_vz[s] = static_cast<float>(momentum_[3 * k + 2] / mass_[k]);
       }
     }
-  const FreeSurface fs = FreeSurfaceFromSlice(fr.slice_compacity, fr.slice_vy, fr.slice_vz, n_, n_,
-                                              -half_ * h_, h_, radius_);
-  fr.angle_of_repose_deg = fs.angle_of_repose_deg;
-  fr.surface_speed_m_s = fs.surface_speed_m_s;
+  const BulkObservables b = ComputeBulkObservables(Result(window_start_s, window_end_s), radius_);
+  fr.angle_of_repose_deg = b.angle.angle_deg;
+  fr.flowing_layer_thickness_m = b.flowing_layer.centre_thickness_m;
+  fr.surface_speed_m_s = b.surface_speed.speed_m_s;
   return fr;
-}
-
-FreeSurface FreeSurfaceFromSlice(const std::vector<float>& compacity, const std::vector<float>& vy,
-                                 const std::vector<float>& vz, int ny, int nz, double origin,
-                                 double h, double tumbler_radius) {
-  constexpr double kLevel = 0.3;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  double sy = 0, sz = 0, syy = 0, syz = 0, speed = 0;
-  int count = 0;
-  for (int iy = 0; iy < ny; ++iy) {
-    const double y = origin + iy * h;
-    if (std::abs(y) > 0.5 * tumbler_radius) continue;
-    const size_t col = static_cast<size_t>(iy) * nz;
-    for (int iz = nz - 2; iz >= 0; --iz) {
-      const double below = compacity[col + iz], above = compacity[col + iz + 1];
-      if (below >= kLevel && above < kLevel) {
-        const double z = origin + (iz + (below - kLevel) / (below - above)) * h;
-        sy += y;
-        sz += z;
-        syy += y * y;
-        syz += y * z;
-        speed += std::hypot(vy[col + iz], vz[col + iz]);
-        ++count;
-        break;
-      }
-    }
-  }
-  if (count < 3) return {nan, nan};
-  const double den = count * syy - sy * sy;
-  if (den <= 0.0) return {nan, nan};
-  const double slope = (count * syz - sy * sz) / den;
-  return {std::atan(slope) * 180.0 / kPi, speed / count};
 }
 
 }  // namespace dem

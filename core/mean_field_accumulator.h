@@ -25,8 +25,10 @@ class MeanFieldAccumulator {
   int64_t snapshots() const { return snapshots_; }
 
   MeanFields Result(double window_start_s, double window_end_s) const;
-  // The x = 0 slice of the current averages, with the angle of repose and surface speed derived
-  // from it (see FreeSurfaceFromSlice).
+  // The x = 0 slice of the current averages, with the angle of repose, the centre flowing-layer
+  // thickness and the surface speed computed by ComputeBulkObservables on the running fields, as the
+  // final observables are (a frame at the window's end shows the final values). Builds the whole
+  // field, O(cells): cheap next to the steps between frames.
   FieldFrame Frame(double window_start_s, double window_end_s) const;
 
   int n() const { return n_; }
@@ -44,19 +46,5 @@ class MeanFieldAccumulator {
   std::vector<double> mass_, momentum_, volume_;  // momentum_ 3 per cell
   std::vector<int64_t> count_;
 };
-
-// Free surface of an x = 0 slice (ny x nz, z fastest, cell edge h, cell (0,0) centred at
-// (origin, origin)): in each column, the upper crossing of compacity 0.3, linearly interpolated; the
-// dynamic angle of repose is the slope of a least-squares line through the crossings with
-// |y| <= R / 2 (positive when the surface is higher at y > 0), in degrees; the surface speed is the
-// mean in-plane speed of the cells just below the surface in those columns. NaN when fewer than
-// three columns have a surface.
-struct FreeSurface {
-  double angle_of_repose_deg;
-  double surface_speed_m_s;
-};
-FreeSurface FreeSurfaceFromSlice(const std::vector<float>& compacity, const std::vector<float>& vy,
-                                 const std::vector<float>& vz, int ny, int nz, double origin,
-                                 double h, double tumbler_radius);
 
 }  // namespace dem

@@ -20,6 +20,8 @@
 #include <spdlog/spdlog.h>
 
 #include "core/mean_field_accumulator.h"
+#include "core/observables.h"
+#include "core/recirculation.h"
 #include "core/rough_wall.h"
 #include "core/scene_setup.h"
 #include "core/species.h"
@@ -36,6 +38,7 @@ constexpr int kGuardInterval = 200;      // steps between guard checks, stop pol
 constexpr double kRestFraction = 1e-3;
 constexpr double kSkinFraction = 0.2;    // Verlet skin / largest diameter
 constexpr int64_t kParticlesPerThread = 2000;
+constexpr int64_t kNearWallSnapshots = 64;  // for the particle slip estimate
 
 using Clock = std::chrono::steady_clock;
 
@@ -258,11 +261,23 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
 
   // Sampling.
   const double grid_cell = config.outputs.grid_cell > 0.0 ? config.outputs.grid_cell : 2.0 * config.d;
+  // The analyzers of the window, each only when asked for.
   std::optional<MeanFieldAccumulator> fields;
   if (config.outputs.mean_fields) fields.emplace(config.tumbler_radius, grid_cell);
+  std::optional<RecirculationTracker> recirculation;
+  if (config.outputs.recirculation) recirculation.emplace(omega, config.tumbler_radius);
+  // The particle slip needs the free surface, known only at the end: keep the wall shell of the
+  // bed at about kNearWallSnapshots guard checks spread over the window.
+  std::optional<NearWallSnapshots> near_wall;
+  if (config.outputs.mean_fields && config.outputs.wall_profiles)
+    near_wall.emplace(config.tumbler_radius);
+  const int64_t checks = std::max<int64_t>(1, sample_steps / kGuardInterval);
+  const int64_t near_wall_every = (checks + kNearWallSnapshots - 1) / kNearWallSnapshots;
+  int64_t check_index = 0;
   const int64_t sample_every = std::max<int64_t>(1, std::llround(config.dt_fraction));
   const double window_start = world.time();
   double next_frame = window_start + config.outputs.frame_interval;
+  double last_frame_end = window_start;
   double ke_sum = 0.0;
   int64_t ke_count = 0;
   int64_t sampled = 0;
@@ -270,19 +285,27 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
   s = driver.Advance(
       RunPhase::kSampling, sample_steps,
       [&] {
-        if (fields && ++sampled % sample_every == 0) fields->Accumulate(world.particles());
+        if (++sampled % sample_every != 0) return;
+        if (fields) fields->Accumulate(world.particles());
+        if (recirculation) recirculation->Observe(world.particles(), world.time());
       },
       [&](double ke) {
         ke_sum += ke;
         ++ke_count;
+        if (near_wall && check_index++ % near_wall_every == 0) near_wall->Capture(world.particles());
         if (fields && observer != nullptr && config.outputs.frame_interval > 0.0 &&
             world.time() >= next_frame) {
           observer->OnFrame(fields->Frame(window_start, world.time()));
+          last_frame_end = world.time();
           next_frame += config.outputs.frame_interval;
         }
       },
       [](double) { return false; });
   if (!s.ok()) return s;
+  // A last frame at the window's end, whose values are the final observables.
+  if (fields && observer != nullptr && config.outputs.frame_interval > 0.0 &&
+      world.time() > last_frame_end)
+    observer->OnFrame(fields->Frame(window_start, world.time()));
   const double sample_wall = Seconds(sample_start, Clock::now());
   driver.Finish();
 
@@ -318,11 +341,23 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
       out.diameter[i] = 2.0 * p.radius[k];
     }
   }
-  if (fields) out.fields = fields->Result(window_start, world.time());
+  if (fields) {
+    out.fields = fields->Result(window_start, world.time());
+    out.observables = ComputeObservables(out.fields, config, near_wall ? &*near_wall : nullptr);
+  }
+  if (recirculation) {
+    out.observables.recirculation_computed = true;
+    out.observables.recirculation = recirculation->Result();
+  }
   spdlog::info("dem job: done, {} steps, {:.3g} s wall, {:.3g} particle-steps/s (sampling), "
                "max overlap ratio {:.3g}, {} list builds",
                out.steps, out.wall_time_s, out.particle_steps_per_second, out.max_overlap_ratio,
                world.list_builds());
+  const Observables& ob = out.observables;
+  spdlog::info("dem job: angle of repose {:.3g} deg, surface speed {:.3g} m/s, flowing layer "
+               "{:.3g} m at the centre, recirculation {:.3g} s ({} particles), {} trajectories",
+               ob.angle_of_repose_deg(), ob.surface_speed_m_s(), ob.flowing_layer_thickness_m(),
+               ob.recirculation_time_s(), ob.recirculation.particles, ob.trajectories.size());
   return out;
 }
 

@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/mean_fields.h"
+#include "core/observables.h"
 #include "core/sim_config.h"
 #include "core/status.h"
 
@@ -48,18 +50,6 @@ class RunObserver {
   virtual bool StopRequested() { return false; }
 };
 
-// Time-averaged fields on a cubic grid (row-major, x fastest: index = (iz * ny + iy) * nx + ix).
-struct MeanFields {
-  int nx = 0, ny = 0, nz = 0;
-  double origin[3] = {0, 0, 0};   // centre of cell (0,0,0), m
-  double spacing = 0.0;           // m
-  double window_start_s = 0.0, window_end_s = 0.0;
-  std::vector<double> velocity;   // nz*ny*nx*3, m/s, mass-weighted
-  std::vector<double> compacity;  // nz*ny*nx, solid volume fraction
-  std::vector<int64_t> samples;   // nz*ny*nx, particle-snapshot contributions
-  std::vector<uint8_t> valid;     // nz*ny*nx, 1 if the cell is fully inside the sphere
-};
-
 struct RunOutput {
   // /summary
   int64_t particle_count = 0;
@@ -81,6 +71,9 @@ struct RunOutput {
   std::vector<double> diameter;
   // /fields (empty unless outputs.mean_fields)
   MeanFields fields;
+  // Derived at the end of sampling from `fields` (and the particles, for recirculation and the
+  // particle slip), only what outputs asks for: /summary, /trajectories, /topography, /profiles.
+  Observables observables;
 };
 
 // Runs the whole job. Errors: kCancelled when the observer asked to stop; kAborted when a stability

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 namespace dem {
 
@@ -12,6 +13,17 @@ struct OutputConfig {
   bool mean_fields = true;
   double grid_cell = 0.0;        // m; 0 = 2 d
   double frame_interval = 0.25;  // s of simulated time between streamed frames
+  // Observables derived once from the mean fields at the end of sampling (core/observables.h).
+  // The angle of repose, surface speed, centre flowing-layer thickness, equator surface profile and
+  // streamwise profile come with mean_fields (they cost a few column scans); the rest is optional.
+  // The defaults are the paper's, for R = 0.07 m; spec_validation scales them with R.
+  bool trajectories = true;      // needs mean_fields
+  std::vector<double> trajectory_seeds_x = {-0.05, -0.04, -0.03, -0.02, -0.01, 0.0};  // m
+  double trajectory_height = 0.002;  // m above the wall, along the wall normal
+  bool topography = true;        // needs mean_fields
+  std::vector<double> topography_planes_y = {0.035, 0.0, -0.035};  // m
+  bool wall_profiles = true;     // lines a, b, c and both slip estimates; needs mean_fields
+  bool recirculation = true;     // per-particle flowing-layer entries (core/recirculation.h)
 };
 
 struct SimConfig {

@@ -35,8 +35,10 @@ class ConsoleObserver : public dem::RunObserver {
                  p.particle_steps_per_second, p.kinetic_energy_j, p.max_overlap_ratio);
   }
   void OnFrame(const dem::FieldFrame& f) override {
-    spdlog::info("frame: window [{:.3f}, {:.3f}] s, {} samples, angle {:.2f} deg", f.window_start_s,
-                 f.window_end_s, f.samples, f.angle_of_repose_deg);
+    spdlog::info("frame: window [{:.3f}, {:.3f}] s, {} samples, angle {:.2f} deg, flowing layer "
+                 "{:.4f} m, surface speed {:.3f} m/s",
+                 f.window_start_s, f.window_end_s, f.samples, f.angle_of_repose_deg,
+                 f.flowing_layer_thickness_m, f.surface_speed_m_s);
   }
 };
 

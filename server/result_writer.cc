@@ -5,7 +5,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <google/protobuf/descriptor.h>
@@ -54,9 +56,13 @@ void AttrString(hid_t obj, const char* name, const std::string& v) {
   H5Awrite(a, type, buf.data());
 }
 void AttrVector(hid_t obj, const char* name, const double* v, hsize_t n) {
-  H5Id space(H5Screate_simple(1, &n, nullptr), H5Sclose);
+  // An empty list (a repeated field left empty) gets a null dataspace: h5py reads it as Empty.
+  H5Id space(n > 0 ? H5Screate_simple(1, &n, nullptr) : H5Screate(H5S_NULL), H5Sclose);
   H5Id a(H5Acreate2(obj, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  H5Awrite(a, H5T_NATIVE_DOUBLE, v);
+  if (n > 0) H5Awrite(a, H5T_NATIVE_DOUBLE, v);
+}
+void AttrVector(hid_t obj, const char* name, const Eigen::Vector3d& v) {
+  AttrVector(obj, name, v.data(), 3);
 }
 
 // Chunked + deflated for the big arrays; contiguous would be fine too, but fields compress well.
@@ -85,6 +91,14 @@ void WriteSpecAttributes(hid_t group, const google::protobuf::Message& msg, cons
   for (int i = 0; i < desc->field_count(); ++i) {
     const FieldDescriptor* f = desc->field(i);
     const std::string name = prefix + f->name();
+    if (f->is_repeated()) {  // lists of numbers (seeds, planes) as 1-D attributes
+      if (f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) {
+        std::vector<double> values;
+        for (int j = 0; j < refl->FieldSize(msg, f); ++j) values.push_back(refl->GetRepeatedDouble(msg, f, j));
+        AttrVector(group, name.c_str(), values.data(), values.size());
+      }
+      continue;
+    }
     switch (f->cpp_type()) {
       case FieldDescriptor::CPPTYPE_DOUBLE: AttrDouble(group, name.c_str(), refl->GetDouble(msg, f)); break;
       case FieldDescriptor::CPPTYPE_FLOAT: AttrDouble(group, name.c_str(), refl->GetFloat(msg, f)); break;
@@ -153,7 +167,216 @@ Status WriteFields(hid_t file, const MeanFields& m) {
   return Status::Ok();
 }
 
+H5Id Group(hid_t parent, const std::string& name) {
+  return H5Id(H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+}
+
+// A 1-D double dataset (Vectors: n x 3) with its units; false if it could not be written.
+bool Doubles(hid_t parent, const char* name, const std::vector<double>& v, const char* units) {
+  H5Id ds(WriteDataset(parent, name, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {v.size()}, v.data()),
+          H5Dclose);
+  if (!ds.ok()) return false;
+  AttrString(ds, "units", units);
+  return true;
+}
+bool Vectors(hid_t parent, const char* name, const std::vector<Eigen::Vector3d>& v,
+             const char* units) {
+  std::vector<double> flat;
+  flat.reserve(3 * v.size());
+  for (const Eigen::Vector3d& p : v) flat.insert(flat.end(), p.data(), p.data() + 3);
+  H5Id ds(WriteDataset(parent, name, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {v.size(), 3}, flat.data()),
+          H5Dclose);
+  if (!ds.ok()) return false;
+  AttrString(ds, "units", units);
+  return true;
+}
+
+const char* EndName(TrajectoryEnd end) {
+  switch (end) {
+    case TrajectoryEnd::kCirculated: return "circulated";
+    case TrajectoryEnd::kLeftField: return "left_field";
+    case TrajectoryEnd::kMaxSteps: return "max_steps";
+    case TrajectoryEnd::kMaxTime: return "max_time";
+  }
+  return "unknown";
+}
+
+Status WriteTrajectories(hid_t file, const Observables& o) {
+  H5Id g = Group(file, "trajectories");
+  if (!g.ok()) return Internal("cannot write /trajectories");
+  AttrDouble(g, "height_above_wall_m", o.trajectory_height_m);
+  AttrInt(g, "count", static_cast<int64_t>(o.trajectories.size()));
+  for (size_t k = 0; k < o.trajectories.size(); ++k) {
+    const Trajectory& t = o.trajectories[k];
+    std::vector<double> flat;
+    flat.reserve(3 * t.path.size());
+    for (const Eigen::Vector3d& p : t.path) flat.insert(flat.end(), p.data(), p.data() + 3);
+    const std::string name = std::to_string(k);
+    H5Id ds(WriteDataset(g, name.c_str(), H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {t.path.size(), 3},
+                         flat.data()),
+            H5Dclose);
+    if (!ds.ok()) return Internal("cannot write /trajectories/" + name);
+    AttrString(ds, "units", "m");
+    AttrVector(ds, "start", t.start);
+    AttrDouble(ds, "displacement_m", t.displacement_m);
+    AttrDouble(ds, "drift_m", t.drift_m);
+    AttrDouble(ds, "circulation_time_s", t.circulation_time_s);
+    AttrDouble(ds, "closure_m", t.closure_m);
+    AttrString(ds, "end", EndName(t.end));
+  }
+  return Status::Ok();
+}
+
+// "y_0.035", "y_0", "y_-0.035"; a repeated plane gets its index appended.
+std::string PlaneName(hid_t parent, double y, size_t index) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "y_%g", y);
+  if (H5Lexists(parent, buf, H5P_DEFAULT) > 0)
+    std::snprintf(buf, sizeof buf, "y_%g_%zu", y, index);
+  return buf;
+}
+
+Status WriteTopography(hid_t file, const FlowingLayer& layer) {
+  H5Id g = Group(file, "topography");
+  if (!g.ok()) return Internal("cannot write /topography");
+  AttrDouble(g, "centre_surface_z_m", layer.centre_surface_z_m);
+  AttrDouble(g, "centre_lower_z_m", layer.centre_lower_z_m);
+  AttrDouble(g, "centre_thickness_m", layer.centre_thickness_m);
+  for (size_t k = 0; k < layer.planes.size(); ++k) {
+    const Topography& t = layer.planes[k];
+    const std::string name = PlaneName(g, t.plane_y_m, k);
+    H5Id p = Group(g, name);
+    if (!p.ok()) return Internal("cannot write /topography/" + name);
+    AttrDouble(p, "plane_y_m", t.plane_y_m);
+    if (!Doubles(p, "x", t.x_m, "m") || !Doubles(p, "surface_z", t.surface_z_m, "m") ||
+        !Doubles(p, "lower_z", t.lower_z_m, "m"))
+      return Internal("cannot write /topography/" + name);
+  }
+  return Status::Ok();
+}
+
+Status WriteWallLine(hid_t profiles, const char* name, const WallLineResult& w,
+                     int64_t near_wall_snapshots) {
+  H5Id g = Group(profiles, name);
+  if (!g.ok()) return Internal(std::string("cannot write /profiles/") + name);
+  const WallProfile& p = w.profile;
+  AttrDouble(g, "line_angle_deg", p.angle_deg);
+  AttrVector(g, "wall_point", p.line.wall_point);
+  AttrVector(g, "inward", p.line.inward);
+  AttrVector(g, "tangent", p.line.tangent);
+  AttrDouble(g, "circle_radius_m", p.line.circle_radius_m);
+  AttrDouble(g, "depth_m", WallLineOptions{}.depth_m);
+  AttrDouble(g, "slip_extrapolated_m_s", p.slip.slip_m_s);
+  AttrDouble(g, "shear_1_s", p.slip.shear_1_s);
+  AttrInt(g, "fit_points", p.slip.points);
+  AttrDouble(g, "slip_particles_m_s", w.particle_slip.slip_m_s);
+  AttrInt(g, "slip_particles_count", w.particle_slip.count);
+  AttrInt(g, "near_wall_snapshots", near_wall_snapshots);
+  if (!Doubles(g, "distance", p.distance_m, "m") || !Doubles(g, "velocity", p.velocity_m_s, "m/s"))
+    return Internal(std::string("cannot write /profiles/") + name);
+  return Status::Ok();
+}
+
+Status WriteProfiles(hid_t file, const Observables& o) {
+  H5Id g = Group(file, "profiles");
+  if (!g.ok()) return Internal("cannot write /profiles");
+  {
+    const AngleOfRepose& a = o.bulk.angle;
+    H5Id e = Group(g, "free_surface_equator");
+    if (!e.ok()) return Internal("cannot write /profiles/free_surface_equator");
+    AttrDouble(e, "plane_x_m", a.profile.plane_m);
+    AttrDouble(e, "angle_deg", a.angle_deg);
+    AttrDouble(e, "z0_m", a.z0_m);
+    AttrDouble(e, "rms_residual_m", a.rms_residual_m);
+    AttrInt(e, "fit_points", a.fit_points);
+    if (!Doubles(e, "y", a.profile.coordinate_m, "m") || !Doubles(e, "z", a.profile.z_m, "m"))
+      return Internal("cannot write /profiles/free_surface_equator");
+  }
+  {
+    const StreamwiseProfile& sp = o.streamwise;
+    H5Id st = Group(g, "streamwise");
+    if (!st.ok()) return Internal("cannot write /profiles/streamwise");
+    AttrDouble(st, "plane_y_m", sp.plane_y_m);
+    AttrDouble(st, "depth_m", sp.depth_m);
+    AttrDouble(st, "angle_deg", sp.angle_deg);
+    if (!Doubles(st, "x", sp.x_m, "m") || !Doubles(st, "z", sp.z_m, "m") ||
+        !Doubles(st, "streamwise", sp.streamwise_m_s, "m/s") ||
+        !Vectors(st, "velocity", sp.velocity_m_s, "m/s"))
+      return Internal("cannot write /profiles/streamwise");
+  }
+  if (o.wall_profiles_computed) {
+    for (auto [name, line] : {std::pair{"wall_a", &o.wall_a}, std::pair{"wall_b", &o.wall_b},
+                              std::pair{"wall_c", &o.wall_c}}) {
+      Status s = WriteWallLine(g, name, *line, o.near_wall_snapshots);
+      if (!s.ok()) return s;
+    }
+  }
+  return Status::Ok();
+}
+
+std::string XmlEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
 }  // namespace
+
+std::string XdmfPathFor(const std::string& result_path) {
+  return std::filesystem::path(result_path).replace_extension(".xmf").string();
+}
+
+std::string XdmfText(const std::string& h5_file_name, const MeanFields& m) {
+  // XDMF lists array dimensions slowest first, as the datasets are stored (z, y, x); origin and
+  // spacing of ORIGIN_DXDYDZ follow the same order. Grid nodes are the cell centres.
+  char dims[96], origin[160], spacing[96];
+  std::snprintf(dims, sizeof dims, "%d %d %d", m.nz, m.ny, m.nx);
+  std::snprintf(origin, sizeof origin, "%.17g %.17g %.17g", m.origin[2], m.origin[1], m.origin[0]);
+  std::snprintf(spacing, sizeof spacing, "%.17g %.17g %.17g", m.spacing, m.spacing, m.spacing);
+  const std::string file = XmlEscape(h5_file_name);
+  auto attribute = [&](const char* name, const char* type, const char* number, int precision,
+                       bool vector) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "      <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n"
+                  "        <DataItem Dimensions=\"%s%s\" NumberType=\"%s\" Precision=\"%d\" "
+                  "Format=\"HDF\">",
+                  name, type, dims, vector ? " 3" : "", number, precision);
+    return std::string(buf) + file + ":/fields/" + name + "</DataItem>\n      </Attribute>\n";
+  };
+  std::string x;
+  x += "<?xml version=\"1.0\" ?>\n";
+  x += "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n";
+  x += "<Xdmf Version=\"2.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
+  x += "  <Domain>\n";
+  x += "    <Grid Name=\"mean_fields\" GridType=\"Uniform\">\n";
+  char time[64];
+  std::snprintf(time, sizeof time, "%.9g", m.window_end_s);
+  x += std::string("      <Time Value=\"") + time + "\"/>\n";
+  x += std::string("      <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"") + dims + "\"/>\n";
+  x += "      <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n";
+  x += std::string("        <DataItem Name=\"Origin\" Dimensions=\"3\" NumberType=\"Float\" "
+                   "Precision=\"8\" Format=\"XML\">") + origin + "</DataItem>\n";
+  x += std::string("        <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" "
+                   "Precision=\"8\" Format=\"XML\">") + spacing + "</DataItem>\n";
+  x += "      </Geometry>\n";
+  x += attribute("compacity", "Scalar", "Float", 8, false);
+  x += attribute("velocity", "Vector", "Float", 8, true);
+  x += attribute("samples", "Scalar", "Int", 8, false);
+  x += attribute("valid", "Scalar", "UChar", 1, false);
+  x += "    </Grid>\n";
+  x += "  </Domain>\n";
+  x += "</Xdmf>\n";
+  return x;
+}
 
 Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const SimConfig& config,
                        const RunOutput& out) {
@@ -185,8 +408,16 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
         AttrString(w, "units", "rad/s");
       }
     }
-    if (config.outputs.mean_fields && out.fields.nx > 0) {
+    const bool fields = config.outputs.mean_fields && out.fields.nx > 0;
+    if (fields) {
       Status s = WriteFields(file, out.fields);
+      if (!s.ok()) return s;
+    }
+    const Observables& ob = out.observables;
+    if (ob.computed) {
+      Status s = WriteProfiles(file, ob);
+      if (s.ok() && config.outputs.trajectories) s = WriteTrajectories(file, ob);
+      if (s.ok() && config.outputs.topography) s = WriteTopography(file, ob.bulk.flowing_layer);
       if (!s.ok()) return s;
     }
 
@@ -204,12 +435,32 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
     AttrDouble(sum, "dt_s", out.dt);
     AttrDouble(sum, "kn_nominal_N_per_m", out.kn_nominal);
     AttrDouble(sum, "gamma_n_per_s", out.gamma_n);
+    // Observables: NaN when not computed (no mean fields, not asked for) or undetermined.
+    AttrDouble(sum, "angle_of_repose_deg", ob.angle_of_repose_deg());
+    AttrDouble(sum, "free_surface_z0_m", ob.bulk.angle.z0_m);
+    AttrDouble(sum, "surface_speed_m_s", ob.surface_speed_m_s());
+    AttrDouble(sum, "flowing_layer_thickness_m", ob.flowing_layer_thickness_m());
+    AttrDouble(sum, "recirculation_time_s", ob.recirculation_time_s());
+    AttrInt(sum, "recirculation_particles", ob.recirculation.particles);
     // Written last: a reader that finds complete = 1 knows every other object is there.
     AttrInt(sum, "complete", 1);
     if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) return Internal("cannot flush " + tmp);
   }
   std::filesystem::rename(tmp, path, ec);
   if (ec) return Internal("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  if (config.outputs.mean_fields && out.fields.nx > 0) {
+    // Next to the result and naming it by file name only, so the pair can be moved together.
+    const std::string xmf = XdmfPathFor(path);
+    const std::string xmf_tmp = xmf + ".partial";
+    {
+      std::ofstream x(xmf_tmp, std::ios::trunc);
+      x << XdmfText(std::filesystem::path(path).filename().string(), out.fields);
+      x.close();
+      if (!x) return Internal("cannot write " + xmf_tmp);
+    }
+    std::filesystem::rename(xmf_tmp, xmf, ec);
+    if (ec) return Internal("cannot rename " + xmf_tmp + " to " + xmf + ": " + ec.message());
+  }
   return Status::Ok();
 }
 

@@ -13,7 +13,16 @@
 namespace dem {
 
 // `spec` is the effective JobSpec (every optional field set), stored under /spec.
+// Also writes XdmfPathFor(path) (when the mean fields are stored) so that ParaView opens the
+// fields: written after the .h5 is in place, through its own .partial.
 Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const SimConfig& config,
                        const RunOutput& output);
+
+// `result.h5` -> `result.xmf`, in the same directory.
+std::string XdmfPathFor(const std::string& result_path);
+// The XDMF description of /fields of a result file named `h5_file_name` (no directory: the .xmf
+// sits next to it): a 3DCoRectMesh with ORIGIN_DXDYDZ geometry whose nodes are the cell centres,
+// with compacity, velocity, samples and valid as node attributes.
+std::string XdmfText(const std::string& h5_file_name, const MeanFields& fields);
 
 }  // namespace dem

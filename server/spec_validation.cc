@@ -52,6 +52,65 @@ class Validator {
   Status status_;
 };
 
+// The SPEC's default planes and seeds are for R = 0.07 m; other tumblers get them scaled.
+constexpr double kPaperRadius = 0.07;
+constexpr int kMaxSeeds = 64;
+constexpr int kMaxPlanes = 16;
+
+// outputs.trajectories ... outputs.recirculation, after tumbler_diameter and mean_fields.
+void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
+  if (!v.status().ok()) return;  // R may be unusable
+  OutputConfig& out = c.outputs;
+  const double r = c.tumbler_radius;
+  const double scale = r / kPaperRadius;
+  // Unset: on with the mean fields. Explicitly on without them: refused, not silently dropped.
+  auto field_choice = [&](const char* field, bool has, bool value) {
+    if (has && value && !out.mean_fields)
+      v.Fail(std::string(field) + " needs outputs.mean_fields: it is derived from the mean fields");
+    return has ? value : out.mean_fields;
+  };
+  out.trajectories = field_choice("outputs.trajectories", o.has_trajectories(), o.trajectories());
+  out.topography = field_choice("outputs.topography", o.has_topography(), o.topography());
+  out.wall_profiles = field_choice("outputs.wall_profiles", o.has_wall_profiles(), o.wall_profiles());
+  out.recirculation = o.has_recirculation() ? o.recirculation() : true;
+
+  const double h = o.has_trajectory_height() ? o.trajectory_height() : 0.002;
+  v.Check("outputs.trajectory_height", h, {0.0, 0.5 * r, true, false, "m (R / 2)"});
+  out.trajectory_height = h;
+  if (o.trajectory_seeds_x_size() > kMaxSeeds) {
+    v.Fail("outputs.trajectory_seeds_x has " + std::to_string(o.trajectory_seeds_x_size()) +
+           " entries; at most " + std::to_string(kMaxSeeds) + " are allowed");
+  }
+  if (o.trajectory_seeds_x_size() == 0) {
+    // A large trajectory_height leaves no room for the outer defaults: drop them, so that the
+    // effective list matches /trajectories one for one.
+    out.trajectory_seeds_x.clear();
+    for (double x : {-0.05, -0.04, -0.03, -0.02, -0.01, 0.0})
+      if (std::abs(x * scale) < r - h) out.trajectory_seeds_x.push_back(x * scale);
+  } else {
+    out.trajectory_seeds_x.assign(o.trajectory_seeds_x().begin(), o.trajectory_seeds_x().end());
+    const double lim = r - h;
+    for (int i = 0; i < o.trajectory_seeds_x_size(); ++i) {
+      const std::string field = "outputs.trajectory_seeds_x[" + std::to_string(i) + "]";
+      v.Check(field.c_str(), o.trajectory_seeds_x(i),
+              {-lim, lim, true, true, "m (|x| < R - trajectory_height)"});
+    }
+  }
+  if (o.topography_planes_y_size() > kMaxPlanes) {
+    v.Fail("outputs.topography_planes_y has " + std::to_string(o.topography_planes_y_size()) +
+           " entries; at most " + std::to_string(kMaxPlanes) + " are allowed");
+  }
+  if (o.topography_planes_y_size() == 0) {
+    out.topography_planes_y = {0.035 * scale, 0.0, -0.035 * scale};
+  } else {
+    out.topography_planes_y.assign(o.topography_planes_y().begin(), o.topography_planes_y().end());
+    for (int i = 0; i < o.topography_planes_y_size(); ++i) {
+      const std::string field = "outputs.topography_planes_y[" + std::to_string(i) + "]";
+      v.Check(field.c_str(), o.topography_planes_y(i), {-r, r, true, true, "m (|y| < R)"});
+    }
+  }
+}
+
 }  // namespace
 
 StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits) {
@@ -109,6 +168,7 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   }
   c.outputs.frame_interval = opt("outputs.frame_interval", o.has_frame_interval(), o.frame_interval(),
                                  0.25, {0.01, 100.0, false, false, "s"});
+  ObservableChoices(o, c, v);
   if (spec.name().size() > 200) v.Fail("name is " + std::to_string(spec.name().size()) +
                                        " characters long; at most 200 are allowed");
   if (!v.status().ok()) return v.status();
@@ -159,6 +219,15 @@ v1::JobSpec EffectiveSpec(const SimConfig& c, const v1::JobSpec& spec) {
   o->set_mean_fields(c.outputs.mean_fields);
   o->set_grid_cell(c.outputs.grid_cell);
   o->set_frame_interval(c.outputs.frame_interval);
+  o->set_trajectories(c.outputs.trajectories);
+  o->clear_trajectory_seeds_x();
+  for (double x : c.outputs.trajectory_seeds_x) o->add_trajectory_seeds_x(x);
+  o->set_trajectory_height(c.outputs.trajectory_height);
+  o->set_topography(c.outputs.topography);
+  o->clear_topography_planes_y();
+  for (double y : c.outputs.topography_planes_y) o->add_topography_planes_y(y);
+  o->set_wall_profiles(c.outputs.wall_profiles);
+  o->set_recirculation(c.outputs.recirculation);
   return e;
 }
 

@@ -10,7 +10,8 @@ endif()
 file(GLOB SERVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cc)
 if(SERVER_TEST_SOURCES AND TARGET dem_server AND TARGET demd AND TARGET demctl)
   add_executable(dem_server_tests ${SERVER_TEST_SOURCES})
-  target_link_libraries(dem_server_tests PRIVATE dem_server GTest::gtest_main)
+  # dem_client for the plot test: it asks demctl's own code which interpreter `demctl plot` runs.
+  target_link_libraries(dem_server_tests PRIVATE dem_server dem_client GTest::gtest_main)
   target_compile_definitions(dem_server_tests PRIVATE
     DEMD_PATH="$<TARGET_FILE:demd>" DEMCTL_PATH="$<TARGET_FILE:demctl>")
   add_dependencies(dem_server_tests demd demctl)

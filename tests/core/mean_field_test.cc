@@ -1,4 +1,4 @@
-// Mean-field accumulator on synthetic snapshots with known answers, and the free-surface fit.
+// Mean-field accumulator on synthetic snapshots with known answers (its frames: observables_test).
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -33,22 +33,6 @@ TEST(MeanFieldTest, MassWeightedVelocityCompacityAndValidity) {
   EXPECT_EQ(f.valid[k], 1);
   EXPECT_EQ(f.valid[0], 0);  // a corner cell of the cube
   EXPECT_NEAR(f.origin[0], -c * h, 1e-15);
-}
-
-TEST(MeanFieldTest, FreeSurfaceAngleFromASyntheticSlice) {
-  // A bed with a plane surface z = tan(30 deg) y - 0.01 on a 1 mm grid.
-  const double R = 0.05, h = 0.001, origin = -0.05;
-  const int n = 101;
-  std::vector<float> comp(n * n), vy(n * n, 0.1f), vz(n * n, 0.0f);
-  const double slope = std::tan(30.0 * kPi / 180.0);
-  for (int iy = 0; iy < n; ++iy)
-    for (int iz = 0; iz < n; ++iz) {
-      const double y = origin + iy * h, z = origin + iz * h;
-      comp[iy * n + iz] = (z < slope * y - 0.01) ? 0.6f : 0.0f;
-    }
-  const FreeSurface fs = FreeSurfaceFromSlice(comp, vy, vz, n, n, origin, h, R);
-  EXPECT_NEAR(fs.angle_of_repose_deg, 30.0, 1.0);
-  EXPECT_NEAR(fs.surface_speed_m_s, 0.1, 1e-6);
 }
 
 }  // namespace

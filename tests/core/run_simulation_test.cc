@@ -30,11 +30,18 @@ SimConfig SmallScene() {
 class CountingObserver : public RunObserver {
  public:
   void OnProgress(const RunProgress& p) override { ++progress; last = p; }
-  void OnFrame(const FieldFrame& f) override { ++frames; }
+  void OnFrame(const FieldFrame& f) override {
+    ++frames;
+    last_frame = f;
+  }
   bool StopRequested() override { return stop_after >= 0 && ++polls > stop_after; }
   int progress = 0, frames = 0, polls = 0, stop_after = -1;
   RunProgress last;
+  FieldFrame last_frame;
 };
+
+// Equal, or both NaN.
+bool Same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
 
 TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   const SimConfig c = SmallScene();
@@ -70,6 +77,44 @@ TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   int64_t total = 0;
   for (int64_t s : o.fields.samples) total += s;
   EXPECT_GT(total, 0);
+
+  // The observables asked for by default, and a last frame at the window's end that shows them.
+  const Observables& ob = o.observables;
+  EXPECT_TRUE(ob.computed);
+  EXPECT_EQ(ob.trajectories.size(), c.outputs.trajectory_seeds_x.size());
+  EXPECT_EQ(ob.bulk.flowing_layer.planes.size(), 3u);
+  EXPECT_TRUE(ob.wall_profiles_computed);
+  EXPECT_GT(ob.near_wall_snapshots, 0);
+  EXPECT_LE(ob.near_wall_snapshots, 64);
+  EXPECT_TRUE(ob.recirculation_computed);
+  EXPECT_DOUBLE_EQ(obs.last_frame.window_end_s, o.fields.window_end_s);
+  EXPECT_TRUE(Same(obs.last_frame.angle_of_repose_deg, ob.angle_of_repose_deg()));
+  EXPECT_TRUE(Same(obs.last_frame.flowing_layer_thickness_m, ob.flowing_layer_thickness_m()));
+  EXPECT_TRUE(Same(obs.last_frame.surface_speed_m_s, ob.surface_speed_m_s()));
+}
+
+TEST(RunSimulationTest, ObservablesNotAskedForAreNotComputed) {
+  SimConfig c = SmallScene();
+  c.outputs.trajectories = false;
+  c.outputs.topography = false;
+  c.outputs.wall_profiles = false;
+  c.outputs.recirculation = false;
+  StatusOr<RunOutput> r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const Observables& ob = r->observables;
+  EXPECT_TRUE(ob.computed);  // the angle, speed and thickness come with the mean fields
+  EXPECT_TRUE(ob.trajectories.empty());
+  EXPECT_TRUE(ob.bulk.flowing_layer.planes.empty());
+  EXPECT_FALSE(ob.wall_profiles_computed);
+  EXPECT_EQ(ob.near_wall_snapshots, 0);
+  EXPECT_FALSE(ob.recirculation_computed);
+  EXPECT_TRUE(std::isnan(ob.recirculation_time_s()));
+
+  c.outputs.mean_fields = false;
+  r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_FALSE(r->observables.computed);
+  EXPECT_TRUE(std::isnan(r->observables.angle_of_repose_deg()));
 }
 
 TEST(RunSimulationTest, StopRequestCancels) {

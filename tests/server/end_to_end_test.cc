@@ -117,6 +117,12 @@ TEST(EndToEnd, SubmitWatchFetchOpen) {
   EXPECT_GT(testing::ReadDoubleAttr(f, "summary", "kinetic_energy_J"), 0.0);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "spec", "d"), 0.008);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "spec", "rpm"), 60);
+  // The observables' groups are there by default, and the server put the XDMF next to the result.
+  EXPECT_EQ(testing::ReadIntAttr(f, "trajectories", "count"), 6);
+  EXPECT_GT(H5Lexists(f, "/profiles/streamwise", H5P_DEFAULT), 0);
+  EXPECT_GT(H5Lexists(f, "/topography/y_0", H5P_DEFAULT), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / ("data/results/" + id + ".xmf")));
+  EXPECT_FALSE(std::filesystem::exists(dir / ("data/results/" + id + ".h5.partial")));
   EXPECT_EQ(testing::DatasetDims(f, "/particles/position"), (std::vector<hsize_t>{hsize_t(n), 3}));
   std::vector<double> pos = testing::ReadDoubles(f, "/particles/position");
   for (size_t i = 0; i < pos.size(); i += 3) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -160,6 +161,121 @@ TEST(SpecValidation, EffectiveSpecRecordsEveryDefault) {
   ASSERT_TRUE(again.ok());
   EXPECT_EQ(BedParticleCount(*again), BedParticleCount(*c));
   EXPECT_DOUBLE_EQ(again->dt(), c->dt());
+}
+
+TEST(SpecValidation, ObservableDefaultsAreThePapers) {
+  StatusOr<SimConfig> c = SpecToConfig(Good(), ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_TRUE(c->outputs.trajectories);
+  EXPECT_TRUE(c->outputs.topography);
+  EXPECT_TRUE(c->outputs.wall_profiles);
+  EXPECT_TRUE(c->outputs.recirculation);
+  EXPECT_DOUBLE_EQ(c->outputs.trajectory_height, 0.002);
+  const std::vector<double> seeds = {-0.05, -0.04, -0.03, -0.02, -0.01, 0.0};
+  ASSERT_EQ(c->outputs.trajectory_seeds_x.size(), seeds.size());
+  for (size_t i = 0; i < seeds.size(); ++i)
+    EXPECT_NEAR(c->outputs.trajectory_seeds_x[i], seeds[i], 1e-15);
+  ASSERT_EQ(c->outputs.topography_planes_y.size(), 3u);
+  EXPECT_NEAR(c->outputs.topography_planes_y[0], 0.035, 1e-15);
+  EXPECT_EQ(c->outputs.topography_planes_y[1], 0.0);
+  EXPECT_NEAR(c->outputs.topography_planes_y[2], -0.035, 1e-15);
+}
+
+TEST(SpecValidation, ObservableDefaultsScaleWithTheTumbler) {
+  v1::JobSpec s = Good();
+  s.set_tumbler_diameter(0.28);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_NEAR(c->outputs.trajectory_seeds_x.front(), -0.1, 1e-15);
+  EXPECT_NEAR(c->outputs.topography_planes_y.front(), 0.07, 1e-15);
+  EXPECT_DOUBLE_EQ(c->outputs.trajectory_height, 0.002);  // a distance from the wall, in mm
+}
+
+TEST(SpecValidation, ObservablesNeedTheMeanFields) {
+  v1::JobSpec s = Good();
+  s.mutable_outputs()->set_mean_fields(false);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_FALSE(c->outputs.trajectories);  // unset: follow mean_fields
+  EXPECT_FALSE(c->outputs.topography);
+  EXPECT_FALSE(c->outputs.wall_profiles);
+  EXPECT_TRUE(c->outputs.recirculation);  // from the particles, no field needed
+  for (const char* field : {"trajectories", "topography", "wall_profiles"}) {
+    v1::JobSpec bad = s;
+    const auto* f = bad.outputs().GetDescriptor()->FindFieldByName(field);
+    ASSERT_NE(f, nullptr);
+    bad.mutable_outputs()->GetReflection()->SetBool(bad.mutable_outputs(), f, true);
+    ExpectRefused(bad, std::string("outputs.") + field, "needs outputs.mean_fields");
+  }
+  s.mutable_outputs()->set_trajectories(false);  // explicitly off is fine
+  EXPECT_TRUE(SpecToConfig(s, ServerLimits{}).ok());
+}
+
+TEST(SpecValidation, TrajectorySeedsAndHeightInRange) {
+  v1::JobSpec s = Good();
+  s.mutable_outputs()->add_trajectory_seeds_x(-0.03);
+  s.mutable_outputs()->add_trajectory_seeds_x(-0.0685);  // beyond R - h = 0.068
+  ExpectRefused(s, "outputs.trajectory_seeds_x[1]", "(-0.068, 0.068) m");
+  s.mutable_outputs()->set_trajectory_seeds_x(1, 0.0675);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->outputs.trajectory_seeds_x, (std::vector<double>{-0.03, 0.0675}));
+  s.mutable_outputs()->set_trajectory_height(0.004);  // now R - h = 0.066
+  ExpectRefused(s, "outputs.trajectory_seeds_x[1]", "(-0.066, 0.066) m");
+
+  v1::JobSpec h = Good();
+  for (double bad : {0.0, -0.001, 0.036}) {
+    h.mutable_outputs()->set_trajectory_height(bad);
+    ExpectRefused(h, "outputs.trajectory_height", "(0, 0.035] m");
+  }
+  h.mutable_outputs()->set_trajectory_height(std::numeric_limits<double>::quiet_NaN());
+  ExpectRefused(h, "outputs.trajectory_height", "finite");
+  h.mutable_outputs()->set_trajectory_height(0.004);
+  EXPECT_TRUE(SpecToConfig(h, ServerLimits{}).ok());
+  // Default seeds that a large height leaves no room for are dropped (R - h = 0.045 m).
+  h.mutable_outputs()->set_trajectory_height(0.025);
+  StatusOr<SimConfig> high = SpecToConfig(h, ServerLimits{});
+  ASSERT_TRUE(high.ok()) << high.status().message();
+  EXPECT_EQ(high->outputs.trajectory_seeds_x.size(), 5u);
+  EXPECT_NEAR(high->outputs.trajectory_seeds_x.front(), -0.04, 1e-15);
+
+  v1::JobSpec many = Good();
+  for (int i = 0; i < 65; ++i) many.mutable_outputs()->add_trajectory_seeds_x(-0.001 * (i % 60));
+  ExpectRefused(many, "outputs.trajectory_seeds_x", "at most 64");
+}
+
+TEST(SpecValidation, TopographyPlanesInsideTheTumbler) {
+  v1::JobSpec s = Good();
+  s.mutable_outputs()->add_topography_planes_y(0.02);
+  s.mutable_outputs()->add_topography_planes_y(-0.07);
+  ExpectRefused(s, "outputs.topography_planes_y[1]", "(-0.07, 0.07) m");
+  s.mutable_outputs()->set_topography_planes_y(1, -0.0699);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->outputs.topography_planes_y, (std::vector<double>{0.02, -0.0699}));
+  s.mutable_outputs()->set_topography_planes_y(0, std::numeric_limits<double>::infinity());
+  ExpectRefused(s, "outputs.topography_planes_y[0]", "finite");
+  v1::JobSpec many = Good();
+  for (int i = 0; i < 17; ++i) many.mutable_outputs()->add_topography_planes_y(0.001 * i);
+  ExpectRefused(many, "outputs.topography_planes_y", "at most 16");
+}
+
+TEST(SpecValidation, EffectiveSpecRecordsTheObservableChoices) {
+  v1::JobSpec s = Good();
+  s.mutable_outputs()->set_wall_profiles(false);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok());
+  const v1::JobSpec e = EffectiveSpec(*c, s);
+  EXPECT_TRUE(e.outputs().has_trajectories() && e.outputs().trajectories());
+  EXPECT_TRUE(e.outputs().has_wall_profiles() && !e.outputs().wall_profiles());
+  EXPECT_EQ(e.outputs().trajectory_seeds_x_size(), 6);
+  EXPECT_EQ(e.outputs().topography_planes_y_size(), 3);
+  EXPECT_DOUBLE_EQ(e.outputs().trajectory_height(), 0.002);
+  StatusOr<SimConfig> again = SpecToConfig(e, ServerLimits{});
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  EXPECT_EQ(again->outputs.trajectory_seeds_x, c->outputs.trajectory_seeds_x);
+  EXPECT_EQ(again->outputs.topography_planes_y, c->outputs.topography_planes_y);
+  EXPECT_FALSE(again->outputs.wall_profiles);
 }
 
 }  // namespace

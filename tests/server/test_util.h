@@ -103,4 +103,30 @@ inline std::vector<double> ReadDoubles(hid_t file, const char* path) {
   return out;
 }
 
+// A 1-D double attribute (empty if absent).
+inline std::vector<double> ReadDoubleVectorAttr(hid_t file, const char* object, const char* name) {
+  std::vector<double> v;
+  hid_t a = H5Aopen_by_name(file, object, name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return v;
+  hid_t s = H5Aget_space(a);
+  const hssize_t n = H5Sget_simple_extent_npoints(s);
+  v.resize(n > 0 ? static_cast<size_t>(n) : 0);
+  if (!v.empty()) H5Aread(a, H5T_NATIVE_DOUBLE, v.data());
+  H5Sclose(s);
+  H5Aclose(a);
+  return v;
+}
+
+// A fixed-length string attribute ("" if absent).
+inline std::string ReadStringAttr(hid_t file, const char* object, const char* name) {
+  hid_t a = H5Aopen_by_name(file, object, name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return "";
+  hid_t t = H5Aget_type(a);
+  std::string v(H5Tget_size(t), '\0');
+  H5Aread(a, t, v.data());
+  H5Tclose(t);
+  H5Aclose(a);
+  return v.substr(0, v.find('\0'));
+}
+
 }  // namespace dem::testing
