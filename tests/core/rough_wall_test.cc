@@ -212,15 +212,15 @@ void ExpectLookupMatchesBruteForce(double dw, double max_query_radius, int queri
 }
 
 TEST(RoughWallLookup, MatchesBruteForceSixMillimetre) {
-  ExpectLookupMatchesBruteForce(0.006, 0.5 * 0.0021 + 0.003 + 0.0005, 3000);
+  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.006, 0.5 * 0.0021 + 0.003 + 0.0005, 3000));
 }
 
 TEST(RoughWallLookup, MatchesBruteForceTwoMillimetre) {
-  ExpectLookupMatchesBruteForce(0.002, 0.5 * 0.0021 + 0.001 + 0.0002, 2000);
+  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.002, 0.5 * 0.0021 + 0.001 + 0.0002, 2000));
 }
 
 TEST(RoughWallLookup, MatchesBruteForceWithMemoryCap) {
-  ExpectLookupMatchesBruteForce(0.001, 1e-4, 1000);
+  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.001, 1e-4, 1000));
   ExpectLookupMatchesBruteForce(0.001, 0.0015, 1000);
 }
 

@@ -14,11 +14,8 @@ namespace {
 class GrpcAdapterTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    JobQueueOptions o;
-    o.data_dir = dir_.path().string();
-    auto q = JobQueue::Open(o);
-    ASSERT_TRUE(q.ok());
-    queue_ = std::move(*q);
+    queue_ = testing::OpenQueue(dir_);
+    ASSERT_NE(queue_, nullptr);
     handler_ = std::make_unique<DemServiceHandler>(queue_.get());
     service_ = std::make_unique<GrpcDemService>(handler_.get());
     grpc::ServerBuilder builder;

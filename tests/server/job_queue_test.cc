@@ -12,14 +12,7 @@ namespace {
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-std::unique_ptr<JobQueue> OpenQueue(const testing::TempDir& dir, int workers = 1) {
-  JobQueueOptions o;
-  o.data_dir = dir.path().string();
-  o.workers = workers;
-  auto q = JobQueue::Open(o);
-  EXPECT_TRUE(q.ok()) << q.status().message();
-  return std::move(*q);
-}
+using testing::OpenQueue;
 
 v1::JobState StateOf(const JobQueue& q, const std::string& id) { return q.Get(id)->state(); }
 

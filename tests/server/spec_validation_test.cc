@@ -75,6 +75,9 @@ TEST(SpecValidation, DiameterNotPositive) {
   ExpectRefused(s, "d =", "[0.0005, 0.008] m");
   s.set_d(-0.004);
   ExpectRefused(s, "d =", "[0.0005, 0.008] m");
+  s.set_d(0.0005);  // the lower end itself is allowed (at a fill within the particle limit)
+  s.set_fill(0.05);
+  EXPECT_TRUE(SpecToConfig(s, ServerLimits{}).ok());
 }
 
 TEST(SpecValidation, NegativeRpmAndRoughness) {
@@ -114,6 +117,7 @@ TEST(SpecValidation, NanAndInfinityAnywhere) {
     s.mutable_outputs()->set_grid_cell(bad);
     ExpectRefused(s, "outputs.grid_cell", "finite");
   }
+  EXPECT_TRUE(SpecToConfig(Good(), ServerLimits{}).ok()) << "the same spec with finite values is accepted";
 }
 
 TEST(SpecValidation, ParticleCountAboveServerLimit) {

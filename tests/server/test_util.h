@@ -1,6 +1,7 @@
 // Shared helpers of the service tests: tiny real jobs, scratch directories, HDF5 readers.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <hdf5.h>
 #include <unistd.h>
 
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "dem/v1/dem.pb.h"
+#include "server/job_queue.h"
 
 namespace dem::testing {
 
@@ -48,6 +50,16 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// A job queue on `dir` with `workers` workers, not started.
+inline std::unique_ptr<JobQueue> OpenQueue(const TempDir& dir, int workers = 1) {
+  JobQueueOptions o;
+  o.data_dir = dir.path().string();
+  o.workers = workers;
+  auto q = JobQueue::Open(o);
+  EXPECT_TRUE(q.ok()) << q.status().message();
+  return q.ok() ? std::move(*q) : nullptr;
+}
 
 // Polls `pred` every 20 ms until it holds or `timeout` passes.
 template <class Pred>
