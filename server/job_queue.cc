@@ -47,11 +47,16 @@ class JobQueue::Observer : public RunObserver {
     out->set_kinetic_energy_j(p.kinetic_energy_j);
     out->set_max_overlap_ratio(p.max_overlap_ratio);
     out->set_revolutions(p.revolutions);
-    std::lock_guard<std::mutex> lock(queue_->mu_);
-    *entry_->job.mutable_progress() = *out;
-    queue_->PushEvent(*entry_, std::move(ev));
-    // About once a second: cheap for SQLite, and it keeps the event numbering durable.
-    (void)queue_->store_->Update(entry_->job);
+    v1::Job snapshot;
+    {
+      std::lock_guard<std::mutex> lock(queue_->mu_);
+      *entry_->job.mutable_progress() = *out;
+      queue_->PushEvent(*entry_, std::move(ev));
+      snapshot = entry_->job;
+    }
+    // About once a second, and outside mu_ so that gRPC threads never wait on SQLite: it keeps the
+    // event numbering durable. Only this worker writes a running job, so snapshots stay in order.
+    (void)queue_->store_->Update(snapshot);
   }
 
   void OnFrame(const FieldFrame& f) override {

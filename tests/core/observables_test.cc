@@ -2,6 +2,7 @@
 // values come from the same computation; what a job does not ask for is not computed; the
 // recirculation time of particles with known periods; the near-wall shell.
 #include "core/observables.h"
+#include "tests/core/synthetic_fields.h"
 
 #include <algorithm>
 #include <cmath>
@@ -71,24 +72,13 @@ TEST(ObservablesTest, StreamedFrameShowsTheFinalValues) {
 
 // Solid-body rotation everywhere, compacity of a bed tilted at 25 degrees.
 MeanFields SolidBodyTiltedBed(double R, double h, double omega) {
-  MeanFields f;
-  const int half = static_cast<int>(std::ceil(R / h - 0.5));
-  f.nx = f.ny = f.nz = 2 * half + 1;
-  for (double& o : f.origin) o = -half * h;
-  f.spacing = h;
-  const size_t cells = static_cast<size_t>(f.nx) * f.ny * f.nz;
-  f.velocity.assign(3 * cells, 0.0);
-  f.compacity.assign(cells, 0.0);
-  f.samples.assign(cells, 1);
-  f.valid.assign(cells, 0);
+  MeanFields f = testing::CentredGrid(R, h);
   const double t = std::tan(25.0 * kPi / 180.0);
   for (int iz = 0; iz < f.nz; ++iz)
     for (int iy = 0; iy < f.ny; ++iy)
       for (int ix = 0; ix < f.nx; ++ix) {
         const size_t k = (static_cast<size_t>(iz) * f.ny + iy) * f.nx + ix;
         const V3 p(f.origin[0] + ix * h, f.origin[1] + iy * h, f.origin[2] + iz * h);
-        const V3 corner = (p.cwiseAbs().array() + 0.5 * h).matrix();
-        f.valid[k] = corner.norm() <= R ? 1 : 0;
         const V3 v = omega * V3(0.0, -p.z(), p.y());
         for (int a = 0; a < 3; ++a) f.velocity[3 * k + a] = v[a];
         // A ramp two cells wide through 0.3 at the surface: linear, so the iso-line is exact.
