@@ -7,9 +7,18 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
-# Release keeps asserts off; the engine's hot loops are built with -O3 and native-free flags so that
-# results do not depend on the build host (same spec, seed and threads give the same arrays).
+# Release keeps asserts off; the engine's hot loops are built with -O3 for a fixed instruction-set
+# level, never -march=native, so that results do not depend on the build host (same spec, seed and
+# threads give the same arrays). On x86-64 that level is x86-64-v3 (AVX2 and FMA, every x86 server
+# CPU since 2013): its three-operand and fused multiply-add forms take about a fifth of the
+# instructions out of the contact loop (bench/RESULTS.md). DEM_ISA=baseline builds for any x86-64;
+# demd checks the CPU at start-up and says so if it lacks the level it was built for.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(DEM_ISA "x86-64-v3" CACHE STRING "x86-64 ISA level of the build: x86-64-v3 or baseline")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND DEM_ISA STREQUAL "x86-64-v3")
+  add_compile_options(-march=x86-64-v3)
+  add_compile_definitions(DEM_ISA_X86_64_V3=1)
+endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 find_package(Threads REQUIRED)

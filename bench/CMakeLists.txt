@@ -2,3 +2,5 @@
 # component of dem_core.
 add_executable(dem_wallgen_bench wallgen_bench.cc)
 target_link_libraries(dem_wallgen_bench PRIVATE dem_core)
+add_executable(dem_step_bench step_bench.cc)
+target_link_libraries(dem_step_bench PRIVATE dem_core)

@@ -35,8 +35,12 @@ PY
 }
 
 ours_rate() {  # roughness -> bed particle-steps/s over the sampling window
+  # Warm-up 0.15 rev (0.6 s): the bed turns past its angle of repose (about 0.08 rev) and the
+  # avalanche becomes steady flow; timed before that, the bed is still a rigid, fully-contacted
+  # block and the figure would not be the rotating phase's. LAMMPS's final.data has rotated
+  # 0.5 s (tumbler.in), the same state.
   cat > tp_ours.json <<JSON
-{"fill": 0.3, "roughness": $1, "rpm": 15, "d": 0.004, "settleTime": 0.5, "warmupRevolutions": 0.02,
+{"fill": 0.3, "roughness": $1, "rpm": 15, "d": 0.004, "settleTime": 0.5, "warmupRevolutions": 0.15,
  "sampleRevolutions": $(/usr/bin/python3 -c "print($nrun / 2000000)"), "threads": 2,
  "outputs": {"meanFields": false, "finalParticles": false}}
 JSON

@@ -44,41 +44,85 @@ struct ContactParams {
   double mu = 0.0;                // Coulomb coefficient of this kind of contact
 };
 
-// Force on i (normal plus tangential) for one contact. `n` points from j to i, `delta` > 0 is the
-// overlap, `v_rel` the velocity of i relative to j at the contact point (rotation included),
-// `zeta` the contact's tangential history (read and updated; unused when kFriction is false) and
-// `f_tangential` receives the tangential part, which the caller turns into torques.
+// Force on i (normal plus tangential) for one contact, in components: this is the innermost loop of
+// every run, and plain doubles compile to straight-line scalar code where 3-vector expression
+// templates would shuffle half-filled SIMD registers. `n` points from j to i, `delta` > 0 is the
+// overlap, `v` the velocity of i relative to j at the contact point (rotation included), `zeta` the
+// contact's tangential history (read and updated; unused when kFriction is false). Writes the total
+// force on i to `f` and its tangential part to `ft` (the caller turns it into torques).
+template <bool kFriction>
+inline void ContactKernel(const ContactParams& p, const double n[3], double delta, double m_eff,
+                          const double v[3], double dt, double zeta[3], double f[3],
+                          double ft[3]) {
+  const double vn = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+  // F_n = k_n delta - 2 gamma_n m_eff vn, with k_n = m_eff (k_n / m_eff).
+  const double fn = m_eff * (p.kn_per_meff * delta - p.damping_per_meff * vn);
+  f[0] = fn * n[0];
+  f[1] = fn * n[1];
+  f[2] = fn * n[2];
+  if constexpr (kFriction) {
+    double z0 = zeta[0], z1 = zeta[1], z2 = zeta[2];
+    // Rotate the stored displacement into the current tangent plane, keeping its length: the contact
+    // normal turns as the pair rolls and the spring must turn with it. Removing the normal component
+    // zn shortens zeta by the factor sqrt(1 - zn^2/|zeta|^2); the length is restored by dividing by
+    // it, except when zn^2 <= 1e-10 |zeta|^2 (the normal turned by less than 1e-5 rad since the last
+    // step: every contact of the bed that turns rigidly with the tumbler), where the factor differs
+    // from 1 by less than 5e-11 and its square root and division, the slowest operations of the
+    // contact, are skipped.
+    const double zz = z0 * z0 + z1 * z1 + z2 * z2;
+    const double zn = z0 * n[0] + z1 * n[1] + z2 * n[2];
+    z0 -= zn * n[0];
+    z1 -= zn * n[1];
+    z2 -= zn * n[2];
+    if (zn * zn > 1e-10 * zz) {
+      const double zp = z0 * z0 + z1 * z1 + z2 * z2;
+      const double keep = zp > 0.0 ? std::sqrt(zz / zp) : 0.0;
+      z0 *= keep;
+      z1 *= keep;
+      z2 *= keep;
+    }
+    // Accumulate the tangential relative displacement of this step.
+    z0 += (v[0] - vn * n[0]) * dt;
+    z1 += (v[1] - vn * n[1]) * dt;
+    z2 += (v[2] - vn * n[2]) * dt;
+    const double ks = p.ks_over_kn * p.kn_per_meff * m_eff;
+    double t0 = -ks * z0, t1 = -ks * z1, t2 = -ks * z2;
+    const double limit = p.mu * std::abs(fn);
+    const double tt = t0 * t0 + t1 * t1 + t2 * t2;
+    if (tt > limit * limit) {
+      // Sliding: the force is cut to the Coulomb limit and the spring to the length that holds
+      // exactly that force (zeta = -F_t / k_s), i.e. both scaled by the same factor.
+      const double scale = limit / std::sqrt(tt);
+      t0 *= scale;
+      t1 *= scale;
+      t2 *= scale;
+      z0 *= scale;
+      z1 *= scale;
+      z2 *= scale;
+    }
+    zeta[0] = z0;
+    zeta[1] = z1;
+    zeta[2] = z2;
+    ft[0] = t0;
+    ft[1] = t1;
+    ft[2] = t2;
+    f[0] += t0;
+    f[1] += t1;
+    f[2] += t2;
+  }
+}
+
+// The same law on Eigen vectors, for the wall loops and tests.
 template <bool kFriction>
 inline Eigen::Vector3d ContactForce(const ContactParams& p, const Eigen::Vector3d& n, double delta,
                                     double m_eff, const Eigen::Vector3d& v_rel, double dt,
                                     Eigen::Vector3d* zeta, Eigen::Vector3d* f_tangential) {
-  const double kn = m_eff * p.kn_per_meff;
-  const double vn = v_rel.dot(n);
-  const double fn = kn * delta - p.damping_per_meff * m_eff * vn;
-  Eigen::Vector3d f = fn * n;
-  if constexpr (kFriction) {
-    // Rotate the stored displacement into the current tangent plane, keeping its length: the contact
-    // normal turns as the pair rolls and the spring must turn with it.
-    Eigen::Vector3d z = *zeta;
-    const double z2 = z.squaredNorm();
-    if (z2 > 0.0) {
-      z -= z.dot(n) * n;
-      const double zp2 = z.squaredNorm();
-      z = (zp2 > 0.0) ? Eigen::Vector3d(z * std::sqrt(z2 / zp2)) : Eigen::Vector3d::Zero();
-    }
-    z += (v_rel - vn * n) * dt;
-    const double ks = p.ks_over_kn * kn;
-    Eigen::Vector3d ft = -ks * z;
-    const double limit = p.mu * std::abs(fn);
-    const double ft2 = ft.squaredNorm();
-    if (ft2 > limit * limit) {  // sliding: the spring is held at the Coulomb force
-      ft *= limit / std::sqrt(ft2);
-      z = ft * (-1.0 / ks);
-    }
-    *zeta = z;
-    *f_tangential = ft;
-    f += ft;
-  }
+  Eigen::Vector3d f;
+  double ft[3] = {0.0, 0.0, 0.0};
+  double z_unused[3] = {0.0, 0.0, 0.0};
+  ContactKernel<kFriction>(p, n.data(), delta, m_eff, v_rel.data(), dt,
+                           kFriction ? zeta->data() : z_unused, f.data(), ft);
+  if constexpr (kFriction) *f_tangential = Eigen::Vector3d(ft[0], ft[1], ft[2]);
   return f;
 }
 

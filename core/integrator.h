@@ -65,17 +65,29 @@ class VelocityVerlet {
   // Second half kick with the forces at the new positions.
   template <bool kRotation>
   void Kick(Particles& p, int threads) const {
+#pragma omp parallel num_threads(threads) if (threads > 1)
+    {
+      size_t b, e;
+      StaticShare(p.size(), omp_get_thread_num(), omp_get_num_threads(), &b, &e);
+      KickRange<kRotation>(p, b, e);
+    }
+  }
+
+  // The same on particles [begin, end), for a caller that owns them (World fuses it into the force
+  // loop's parallel region).
+  template <bool kRotation>
+  void KickRange(Particles& p, size_t begin, size_t end) const {
     const double h = 0.5 * dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
-    const int64_t n = static_cast<int64_t>(p.size());
+    const int64_t b = static_cast<int64_t>(begin), n = static_cast<int64_t>(end);
     double* __restrict v = p.v.data()->data();
     double* __restrict w = p.w.data()->data();
     const double* __restrict f = p.f.data()->data();
     const double* __restrict t = p.torque.data()->data();
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
-#pragma omp parallel for simd schedule(static) num_threads(threads) if (threads > 1)
-    for (int64_t i = 0; i < n; ++i) {
+#pragma omp simd
+    for (int64_t i = b; i < n; ++i) {
       const double hm = h * im[i];
       v[3 * i] += hm * f[3 * i] + h * g0;
       v[3 * i + 1] += hm * f[3 * i + 1] + h * g1;

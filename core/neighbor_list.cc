@@ -106,7 +106,11 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
   }
 
   start_.assign(n + 1, 0);
-  for (size_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
+  max_row_ = 0;
+  for (size_t i = 0; i < n; ++i) {
+    start_[i + 1] = start_[i] + count[i];
+    max_row_ = std::max(max_row_, count[i]);
+  }
   j_.resize(start_[n]);
   {
     size_t offset = 0;
@@ -116,9 +120,23 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
     }
   }
 
+  std::vector<uint32_t> touch_count(n, 0);
+  if (!keep_history_) {
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+    for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
+      const size_t i = static_cast<size_t>(ii);
+      for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
+        const uint32_t j = j_[s];
+        const double touch = p.radius[i] + p.radius[j];
+        touch_count[i] += (p.x[j] - p.x[i]).squaredNorm() < touch * touch;
+      }
+    }
+  }
   if (keep_history_) {
     zeta_.assign(j_.size(), Vec3::Zero());
-    if (!old_j.empty()) {
+    touching_.assign(j_.size(), 0);
+    const bool have_old = !old_j.empty();
+    {
       const bool same_index = previous_index.empty();
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
       for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
@@ -126,8 +144,12 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
         for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
           const uint32_t j = j_[s];
           const double touch = p.radius[i] + p.radius[j];
-          // Only touching pairs can carry a non-zero history (the force loop clears it on separation).
+          // Only touching pairs carry a history: a pair apart now gets a fresh spring at its next
+          // contact, whatever it held before.
           if ((p.x[j] - p.x[i]).squaredNorm() >= touch * touch) continue;
+          touching_[s] = 1;
+          ++touch_count[i];
+          if (!have_old) continue;
           const uint32_t oi = same_index ? i : previous_index[i];
           const uint32_t oj = same_index ? j : previous_index[j];
           // The history is the displacement of the lower index relative to the higher one.
@@ -140,6 +162,9 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
       }
     }
   }
+  work_.assign(n + 1, 0);
+  for (size_t i = 0; i < n; ++i)
+    work_[i + 1] = work_[i] + 1 + count[i] + kTouchingWeight * touch_count[i];
   x_ref_ = p.x;
   ++builds_;
 }

@@ -65,6 +65,16 @@ class NeighborList {
   std::vector<uint32_t> start_;
   std::vector<uint32_t> j_;
   std::vector<Vec3> zeta_;
+  // With history: 1 where the pair touched at the last force evaluation. The force loop clears a
+  // pair's history when its flag goes from 1 to 0 (separation), so it never has to read the 24-byte
+  // history of the many listed pairs that are apart.
+  std::vector<uint8_t> touching_;
+  uint32_t max_row_ = 0;  // longest row, for the force loop's per-row scratch
+  // Prefix sums (n + 1) of the estimated force-loop cost of each row at the build: one unit per row,
+  // one per listed pair, kTouchingWeight more per touching pair (the contact law costs about that
+  // many distance tests). The force loop splits rows between threads by it.
+  std::vector<uint64_t> work_;
+  static constexpr uint64_t kTouchingWeight = 8;
 
  private:
   double skin_;

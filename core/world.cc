@@ -6,27 +6,6 @@
 #include <omp.h>
 
 namespace dem {
-namespace {
-
-// Runs f(begin, end, &local_max) on static shares of n items and returns the largest local_max.
-template <class F>
-double ParallelShares(size_t n, int threads, F&& f) {
-  double result = 0.0;
-  // Wall loops touch a small fraction of the bed; below a few hundred items threads cost more
-  // than they save.
-  const bool parallel = threads > 1 && n > 512;
-#pragma omp parallel num_threads(threads) if (parallel) reduction(max : result)
-  {
-    size_t b, e;
-    StaticShare(n, omp_get_thread_num(), omp_get_num_threads(), &b, &e);
-    double local = 0.0;
-    f(b, e, &local);
-    result = std::max(result, local);
-  }
-  return result;
-}
-
-}  // namespace
 
 World::World(const WorldConfig& config)
     : config_(config),
@@ -77,9 +56,9 @@ void World::Prepare() {
   Rebuild();
   if (!forces_valid_) {
     if (friction_) {
-      ComputeForces<true>();
+      ComputeForces<true, false>();
     } else {
-      ComputeForces<false>();
+      ComputeForces<false, false>();
     }
   }
   ready_ = true;
@@ -119,39 +98,35 @@ void World::StepImpl() {
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
   if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_))) Rebuild();
-  ComputeForces<kFriction>();
-  integrator_.Kick<kFriction>(p_, config_.threads);
+  ComputeForces<kFriction, true>();
   ++steps_;
 }
 
-template <bool kFriction>
+template <bool kFriction, bool kKick>
 void World::ComputeForces() {
   const double dt = config_.dt;
   const int threads = config_.threads;
   LinearSpringDashpot<kFriction> eval{pair_params_, dt};
-  double ratio = pairs_.Compute(eval, list_, p_, threads);
-  // Wall loops after the pair reduction: each particle appears at most once per wall, so threads
-  // write disjoint entries.
-  if (smooth_) {
-    const Vec3 omega(omega_, 0.0, 0.0);
-    ratio = std::max(ratio, ParallelShares(smooth_->candidates.size(), threads,
-                                           [&](size_t b, size_t e, double* m) {
-                                             smooth_->AddForces<kFriction>(wall_params_, dt, omega,
-                                                                           b, e, p_, m);
-                                           }));
-  }
-  if (rough_) {
-    ratio = std::max(ratio, ParallelShares(rough_->particles().size(), threads,
-                                           [&](size_t b, size_t e, double* m) {
-                                             rough_->AddForces<kFriction>(wall_params_, dt, omega_,
-                                                                          theta_, b, e, p_, m);
-                                           }));
-  }
-  for (PlaneWall& plane : planes_) {
-    ratio = std::max(ratio, ParallelShares(p_.size(), threads, [&](size_t b, size_t e, double* m) {
-                       plane.AddForces<kFriction>(wall_params_, dt, b, e, p_, m);
-                     }));
-  }
+  const Vec3 omega(omega_, 0.0, 0.0);
+  // Walls after the pair reduction, on each thread's own rows: a wall contact touches only its
+  // particle, so the threads write disjoint entries; then the closing half kick of those rows.
+  auto rows_done = [&](size_t i0, size_t i1, double* max_ratio) {
+    if (smooth_) {
+      const std::vector<uint32_t>& c = smooth_->candidates;
+      const size_t b = std::lower_bound(c.begin(), c.end(), i0) - c.begin();
+      const size_t e = std::lower_bound(c.begin(), c.end(), i1) - c.begin();
+      smooth_->AddForces<kFriction>(wall_params_, dt, omega, b, e, p_, max_ratio);
+    }
+    if (rough_) {
+      const std::vector<uint32_t>& c = rough_->particles();
+      const size_t b = std::lower_bound(c.begin(), c.end(), i0) - c.begin();
+      const size_t e = std::lower_bound(c.begin(), c.end(), i1) - c.begin();
+      rough_->AddForces<kFriction>(wall_params_, dt, omega_, theta_, b, e, p_, max_ratio);
+    }
+    for (PlaneWall& plane : planes_) plane.AddForces<kFriction>(wall_params_, dt, i0, i1, p_, max_ratio);
+    if (kKick) integrator_.KickRange<kFriction>(p_, i0, i1);
+  };
+  const double ratio = pairs_.Compute(eval, list_, p_, threads, rows_done);
   max_overlap_ratio_ = std::max(max_overlap_ratio_, ratio);
 }
 

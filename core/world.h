@@ -103,7 +103,8 @@ class World {
   void Rebuild();
   template <bool kFriction>
   void StepImpl();
-  template <bool kFriction>
+  // Forces at the current positions; with kKick also the closing half kick of the step.
+  template <bool kFriction, bool kKick>
   void ComputeForces();
 
   WorldConfig config_;

@@ -134,6 +134,15 @@ int Serve(const std::string& listen, const std::string& data_dir, int workers, i
 }  // namespace
 
 int main(int argc, char** argv) {
+#if defined(DEM_ISA_X86_64_V3)
+  // Built for x86-64-v3 (CMakeLists.txt, DEM_ISA): refuse clearly rather than die of SIGILL.
+  __builtin_cpu_init();
+  if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
+    std::fprintf(stderr, "demd: this build needs an x86-64-v3 CPU (AVX2, FMA); rebuild with "
+                         "-DDEM_ISA=baseline for this machine\n");
+    return 2;
+  }
+#endif
   CLI::App app{"demd: tumbler DEM server"};
   app.require_subcommand(1);
 

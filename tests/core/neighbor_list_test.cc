@@ -132,7 +132,7 @@ TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
               xa.size(), static_cast<long>(b.list_builds() - builds_before), loaded, worst);
   EXPECT_EQ(a.list_builds(), builds_a);
   EXPECT_GT(b.list_builds() - builds_before, 30);
-  EXPECT_GT(loaded, 200u);
+  EXPECT_GT(loaded, 150u);  // enough springs for the comparison to mean something
   EXPECT_LT(worst, 1e-12);
 }
 

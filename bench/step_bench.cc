@@ -1,0 +1,221 @@
+// dem_step_bench: throughput and memory of the engine's step on a settled tumbler bed, for the
+// scaling table of bench/RESULTS.md (issue 4). One configuration per process, so that the peak
+// memory it reports is that configuration's alone.
+//
+//   dem_step_bench --d 0.001 --roughness 0.0005 --threads 2 --steps 400 --cache DIR
+//
+// The bed is placed as a job places it (core/scene_setup.h) and settled at the reference stiffness
+// (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same springs, so
+// switching to tc/50 afterwards releases nothing, at a fifth of the settling cost. The settled state
+// is cached in DIR (key: d, fill, seed) and shared by the smooth and rough runs and by every thread
+// count. The timed world then rotates at 15 rpm at dt = tc/50: `--warm-steps` untimed, `--steps`
+// timed. Prints one JSON line.
+//
+// Memory: VmHWM (peak resident set) is reset through /proc/self/clear_refs once the cache is loaded
+// and the rough wall generated, so the figure counts what the world allocates for the bed (lists,
+// histories, per-thread buffers) and not the wall particles, which are counted apart.
+#include <malloc.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/rough_wall.h"
+#include "core/scene_setup.h"
+#include "core/sim_config.h"
+#include "core/species.h"
+#include "core/world.h"
+
+namespace {
+
+using dem::Vec3;
+
+struct Args {
+  double d = 0.004, fill = 0.3, roughness = 0.0, rpm = 15.0;
+  int threads = 1;
+  long steps = 2000, warm_steps = 1000;
+  double skin_fraction = 0.2;
+  int reorder_every = 10;
+  std::string cache = ".";
+  uint64_t seed = 1;
+};
+
+long ReadStatusKb(const char* key) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  const size_t n = std::strlen(key);
+  while (std::getline(in, line)) {
+    if (line.compare(0, n, key) == 0) return std::atol(line.c_str() + n + 1);
+  }
+  return -1;
+}
+
+struct State {
+  std::vector<Vec3> x, v;
+  std::vector<double> diameter;
+};
+
+bool Load(const std::string& path, State* s) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  uint64_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  s->x.resize(n);
+  s->v.resize(n);
+  s->diameter.resize(n);
+  in.read(reinterpret_cast<char*>(s->x.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+  in.read(reinterpret_cast<char*>(s->v.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+  in.read(reinterpret_cast<char*>(s->diameter.data()), static_cast<std::streamsize>(n * sizeof(double)));
+  return static_cast<bool>(in);
+}
+
+void Save(const std::string& path, const State& s) {
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    const uint64_t n = s.x.size();
+    out.write(reinterpret_cast<const char*>(&n), sizeof n);
+    out.write(reinterpret_cast<const char*>(s.x.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+    out.write(reinterpret_cast<const char*>(s.v.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+    out.write(reinterpret_cast<const char*>(s.diameter.data()),
+              static_cast<std::streamsize>(n * sizeof(double)));
+  }
+  std::rename(tmp.c_str(), path.c_str());
+}
+
+dem::WorldConfig Config(const Args& a, double dt_fraction) {
+  dem::WorldConfig wc;
+  wc.dt = 1e-4 / dt_fraction;
+  wc.skin = a.skin_fraction * 1.05 * a.d;
+  wc.threads = a.threads;
+  wc.reorder_every = a.reorder_every;
+  return wc;
+}
+
+State Settle(const Args& a, const dem::SimConfig& c, int64_t n) {
+  dem::StatusOr<dem::BedPlacement> placed = dem::PlaceBed(c, n);
+  if (!placed.ok()) {
+    std::cerr << placed.status().message() << "\n";
+    std::exit(2);
+  }
+  dem::World world(Config(a, 10.0));
+  for (size_t k = 0; k < placed->position.size(); ++k)
+    world.AddParticle(placed->position[k], Vec3::Zero(), placed->diameter[k]);
+  world.SetSmoothWall(c.tumbler_radius);
+  const double m = dem::SphereMass(1308.0, a.d);
+  const double rest = 1e-3 * m * dem::kGravity * a.d * static_cast<double>(n);
+  const double fall = std::sqrt(2.0 * placed->region_height / dem::kGravity);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (world.time() < 1.0) {
+    world.Run(500);
+    if (world.time() > fall && world.KineticEnergy() < rest) break;
+  }
+  std::cerr << "settled " << n << " particles in " << world.time() << " s simulated, "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
+            << " s wall\n";
+  State s;
+  const dem::Particles& p = world.particles();
+  s.x.resize(p.size());
+  s.v.resize(p.size());
+  s.diameter.resize(p.size());
+  for (size_t k = 0; k < p.size(); ++k) {
+    const size_t i = static_cast<size_t>(p.id[k]);
+    s.x[i] = p.x[k];
+    s.v[i] = p.v[k];
+    s.diameter[i] = 2.0 * p.radius[k];
+  }
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  for (int k = 1; k + 1 < argc; k += 2) {
+    const std::string key = argv[k];
+    const char* val = argv[k + 1];
+    if (key == "--d") a.d = std::atof(val);
+    else if (key == "--fill") a.fill = std::atof(val);
+    else if (key == "--roughness") a.roughness = std::atof(val);
+    else if (key == "--rpm") a.rpm = std::atof(val);
+    else if (key == "--threads") a.threads = std::atoi(val);
+    else if (key == "--steps") a.steps = std::atol(val);
+    else if (key == "--warm-steps") a.warm_steps = std::atol(val);
+    else if (key == "--skin-fraction") a.skin_fraction = std::atof(val);
+    else if (key == "--reorder-every") a.reorder_every = std::atoi(val);
+    else if (key == "--cache") a.cache = val;
+    else if (key == "--seed") a.seed = std::strtoull(val, nullptr, 10);
+    else {
+      std::cerr << "unknown option " << key << "\n";
+      return 2;
+    }
+  }
+  dem::SimConfig c;
+  c.d = a.d;
+  c.fill = a.fill;
+  c.seed = a.seed;
+  const int64_t n = dem::BedParticleCount(c);
+  std::ostringstream key;
+  key << a.cache << "/bed_d" << a.d << "_f" << a.fill << "_s" << a.seed << ".bin";
+  State state;
+  if (!Load(key.str(), &state)) {
+    state = Settle(a, c, n);
+    Save(key.str(), state);
+  }
+
+  std::shared_ptr<dem::RoughWall> wall;
+  const double d_max = 1.05 * a.d;
+  const dem::WorldConfig wc = Config(a, 50.0);
+  if (a.roughness > 0.0) {
+    wall = std::make_shared<dem::RoughWall>(
+        dem::GenerateRoughWallCentres(c.tumbler_radius + 0.5 * a.roughness, a.roughness,
+                                      a.seed ^ 0x9E3779B97F4A7C15ull),
+        a.roughness, 0.5 * d_max + 0.5 * a.roughness + wc.skin);
+  }
+  malloc_trim(0);
+  {
+    std::ofstream clear("/proc/self/clear_refs");
+    clear << "5";
+  }
+  const long rss0 = ReadStatusKb("VmRSS:");
+
+  dem::World world(wc);
+  for (size_t k = 0; k < state.x.size(); ++k) world.AddParticle(state.x[k], state.v[k], state.diameter[k]);
+  state = State();
+  if (wall) {
+    world.SetRoughWall(wall, c.tumbler_radius);
+  } else {
+    world.SetSmoothWall(c.tumbler_radius);
+  }
+  world.SetTumblerAngularVelocity(a.rpm * 2.0 * dem::kPi / 60.0);
+  world.Run(a.warm_steps);
+  const int64_t builds0 = world.list_builds();
+  const auto t0 = std::chrono::steady_clock::now();
+  world.Run(a.steps);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const int64_t builds = world.list_builds() - builds0;
+  const long hwm = ReadStatusKb("VmHWM:");
+
+  const auto touching = world.TouchingPairs().size();
+  std::printf(
+      "{\"n_bed\": %lld, \"n_wall\": %zu, \"d\": %g, \"roughness\": %g, \"threads\": %d, "
+      "\"steps\": %ld, \"seconds\": %.4f, \"particle_steps_per_s\": %.4g, \"list_builds\": %lld, "
+      "\"steps_per_build\": %.1f, \"list_pairs_per_particle\": %.3f, "
+      "\"contacts_per_particle\": %.3f, \"peak_rss_above_base_bytes_per_particle\": %.1f, "
+      "\"max_overlap_ratio\": %.4f}\n",
+      static_cast<long long>(n), world.wall_particle_count(), a.d, a.roughness, world.threads(),
+      a.steps, secs, static_cast<double>(n) * static_cast<double>(a.steps) / secs,
+      static_cast<long long>(builds), builds > 0 ? static_cast<double>(a.steps) / builds : 0.0,
+      static_cast<double>(world.neighbor_list().pair_count()) / static_cast<double>(n),
+      static_cast<double>(touching) / static_cast<double>(n),
+      1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n), world.TakeMaxOverlapRatio());
+  return 0;
+}
