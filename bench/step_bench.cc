@@ -3,6 +3,7 @@
 // memory it reports is that configuration's alone.
 //
 //   dem_step_bench --d 0.001 --roughness 0.0005 --threads 2 --steps 400 --cache DIR
+//   (--theta: wall angle of a cached state made elsewhere, e.g. from a job's /particles)
 //
 // The bed is placed as a job places it (core/scene_setup.h) and settled at the reference stiffness
 // (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same springs, so
@@ -43,6 +44,7 @@ struct Args {
   int threads = 1;
   long steps = 2000, warm_steps = 1000;
   double skin_fraction = 0.2;
+  double theta = 0.0;  // wall angle of the cached state, rad
   int reorder_every = 10;
   std::string cache = ".";
   uint64_t seed = 1;
@@ -150,6 +152,7 @@ int main(int argc, char** argv) {
     else if (key == "--steps") a.steps = std::atol(val);
     else if (key == "--warm-steps") a.warm_steps = std::atol(val);
     else if (key == "--skin-fraction") a.skin_fraction = std::atof(val);
+    else if (key == "--theta") a.theta = std::atof(val);
     else if (key == "--reorder-every") a.reorder_every = std::atoi(val);
     else if (key == "--cache") a.cache = val;
     else if (key == "--seed") a.seed = std::strtoull(val, nullptr, 10);
@@ -196,6 +199,7 @@ int main(int argc, char** argv) {
     world.SetSmoothWall(c.tumbler_radius);
   }
   world.SetTumblerAngularVelocity(a.rpm * 2.0 * dem::kPi / 60.0);
+  world.SetTumblerAngle(a.theta);
   world.Run(a.warm_steps);
   const int64_t builds0 = world.list_builds();
   const auto t0 = std::chrono::steady_clock::now();

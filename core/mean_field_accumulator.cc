@@ -10,7 +10,7 @@ namespace dem {
 
 MeanFieldAccumulator::MeanFieldAccumulator(double tumbler_radius, double cell_edge)
     : radius_(tumbler_radius), h_(cell_edge) {
-  half_ = static_cast<int>(std::ceil(tumbler_radius / cell_edge - 0.5));
+  half_ = GridHalfCells(tumbler_radius, cell_edge);
   n_ = 2 * half_ + 1;
   const size_t cells = static_cast<size_t>(n_) * n_ * n_;
   mass_.assign(cells, 0.0);

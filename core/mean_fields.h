@@ -3,10 +3,18 @@
 // output (core/run.h) and the analysis can use it without including each other.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
 namespace dem {
+
+// Cells each side of the central one of the grid of edge `cell` covering a sphere of `radius`: an
+// odd count per axis, one cell centred at the origin (MeanFieldAccumulator; BandTracker uses the same
+// cells in x and z).
+inline int GridHalfCells(double radius, double cell) {
+  return static_cast<int>(std::ceil(radius / cell - 0.5));
+}
 
 // Time-averaged fields on a cubic grid (row-major, x fastest: index = (iz * ny + iy) * nx + ix).
 struct MeanFields {

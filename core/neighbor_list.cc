@@ -44,6 +44,16 @@ int CellGrid::CellCoord(double value, int axis) const {
   return std::clamp(c, 0, n_[axis] - 1);
 }
 
+void NeighborList::AddRowWork(const std::vector<uint32_t>& extra) {
+  if (work_.empty()) return;
+  uint64_t added = 0;
+  for (size_t i = 0; i + 1 < work_.size() && i < extra.size(); ++i) {
+    added += extra[i];
+    work_[i + 1] += added;
+  }
+  for (size_t i = extra.size() + 1; i < work_.size(); ++i) work_[i] += added;
+}
+
 const Vec3* FindHistory(const std::vector<uint32_t>& start, const std::vector<uint32_t>& cols,
                         const std::vector<Vec3>& hist, uint32_t i, uint32_t j) {
   if (i + 1 >= start.size()) return nullptr;

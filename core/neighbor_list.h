@@ -75,6 +75,9 @@ class NeighborList {
   // many distance tests). The force loop splits rows between threads by it.
   std::vector<uint64_t> work_;
   static constexpr uint64_t kTouchingWeight = 8;
+  // Adds `extra[i]` units to row i's cost (wall contacts, which the same thread evaluates after its
+  // pair rows) and recomputes work_.
+  void AddRowWork(const std::vector<uint32_t>& extra);
 
  private:
   double skin_;

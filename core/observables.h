@@ -50,6 +50,32 @@ struct WallLineResult {
   ParticleSlip particle_slip;  // mean velocity of the particles at the wall near the surface
 };
 
+// The band deformation (SPEC "Observables"; computed by BandTracker, core/band_tracker.h): the
+// compacity of the particles tagged in x_min <= x <= x_max at the start of sampling, counting only
+// those in the slab |y| <= slab_half_width (the cut face at y = 0), on the (x, z) cells of the
+// mean-field grid, averaged over intervals of interval_s. `initial` is the first interval; the final
+// one is the interval nearest tag_time + circulations T (T the measured recirculation time).
+struct BandDeformation {
+  double x_min_m = 0.0 / 0.0, x_max_m = 0.0 / 0.0;
+  double slab_half_width_m = 0.0 / 0.0;
+  int64_t tagged_particles = 0;
+  double tag_time_s = 0.0 / 0.0;  // simulated time of the tagging (first sample of the window)
+  int nx = 0, nz = 0;
+  double origin[2] = {0.0, 0.0};  // centre of cell (0, 0): x, z, m (the mean-field grid's)
+  double spacing = 0.0;           // m
+  double interval_s = 0.0 / 0.0;  // averaging interval of one snapshot
+  int64_t snapshots = 0;          // snapshots kept (the last one may be a partial interval)
+  double initial_time_s = 0.0 / 0.0;     // mean sample time of the first interval
+  std::vector<float> initial_compacity;  // nz*nx, x fastest
+  double time_s = 0.0 / 0.0;             // mean sample time of the chosen interval
+  std::vector<float> compacity;          // nz*nx, x fastest
+  int circulations_requested = 0;
+  // The whole number of circulations shown (the requested one, or the largest that fits the
+  // window), or, when not even one fits, the fraction (time_s - tag_time_s) / T; NaN when T is.
+  double circulations = 0.0 / 0.0;
+  double circulation_time_s = 0.0 / 0.0;  // T
+};
+
 struct Observables {
   bool computed = false;  // false without mean fields: everything below NaN or empty
   BulkObservables bulk;   // planes: config.outputs.topography_planes_y when topography is asked
@@ -61,6 +87,8 @@ struct Observables {
   int64_t near_wall_snapshots = 0;
   bool recirculation_computed = false;
   Recirculation recirculation;
+  bool band_computed = false;  // outputs.band with recirculation, and at least one sample
+  BandDeformation band;
 
   double angle_of_repose_deg() const { return bulk.angle.angle_deg; }
   double surface_speed_m_s() const { return bulk.surface_speed.speed_m_s; }

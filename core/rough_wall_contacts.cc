@@ -55,14 +55,20 @@ void RoughWallContacts::Build(const Particles& p, double theta,
   (void)threads;  // the candidate shell is a small part of the bed; a serial build is cheap
 }
 
-bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta) const {
+bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, int threads) const {
   const double c = std::cos(theta), s = std::sin(theta);
   const double limit2 = 0.25 * skin_ * skin_;
-  for (size_t q = 0; q < particles_.size(); ++q) {
+  const int64_t m = static_cast<int64_t>(particles_.size());
+  // Every step, over the whole wall shell: shared between the threads once the shell is large
+  // enough to pay for a fork and join (a few microseconds).
+  double worst = 0.0;
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && m > 512) \
+    reduction(max : worst)
+  for (int64_t q = 0; q < m; ++q) {
     const Vec3 xt = RotateX(p.x[particles_[q]], c, -s);
-    if ((xt - x_ref_tumbler_[q]).squaredNorm() > limit2) return true;
+    worst = std::max(worst, (xt - x_ref_tumbler_[q]).squaredNorm());
   }
-  return false;
+  return worst > limit2;
 }
 
 }  // namespace dem

@@ -15,6 +15,7 @@
 
 #include "core/particles.h"
 #include "core/rough_wall.h"
+#include "core/contact_law.h"
 #include "core/walls.h"
 
 namespace dem {
@@ -41,7 +42,7 @@ class RoughWallContacts {
   void Build(const Particles& p, double theta, const std::vector<uint32_t>& previous_index,
              int threads);
   // True when a candidate moved more than skin/2 in the tumbler frame since the build.
-  bool NeedsRebuild(const Particles& p, double theta) const;
+  bool NeedsRebuild(const Particles& p, double theta, int threads = 1) const;
 
   // Adds the forces of candidate particles [begin, end) of `particles()`; omega about x.
   template <bool kFriction>
@@ -50,6 +51,8 @@ class RoughWallContacts {
 
   // Particles with at least one candidate wall particle.
   const std::vector<uint32_t>& particles() const { return particles_; }
+  // Candidate wall particles of bed particle i.
+  uint32_t candidates(size_t i) const { return start_[i + 1] - start_[i]; }
 
  private:
   std::shared_ptr<const RoughWall> wall_;
@@ -67,28 +70,63 @@ template <bool kFriction>
 void RoughWallContacts::AddForces(const ContactParams& params, double dt, double omega,
                                   double theta, size_t begin, size_t end, Particles& p,
                                   double* max_overlap_ratio) {
+  // In components, like the pair loop (core/force_compute.h): a near-wall particle has a dozen
+  // candidate wall spheres, of which one to three touch.
   const double c = std::cos(theta), s = std::sin(theta);
   const double rw = 0.5 * wall_->diameter();
-  const Vec3 omega_vec(omega, 0.0, 0.0);
+  const Vec3* centres = wall_->centres().data();
+  double max_ratio = *max_overlap_ratio;
   for (size_t q = begin; q < end; ++q) {
     const uint32_t i = particles_[q];
     const double ri = p.radius[i];
+    const double touch = ri + rw;
+    const double* xi = p.x[i].data();
     for (uint32_t e = start_[i]; e < start_[i + 1]; ++e) {
-      const Vec3 cw = RotateX(wall_->centre(k_[e]), c, s);
-      const Vec3 d = p.x[i] - cw;
-      const double touch = ri + rw;
-      const double d2 = d.squaredNorm();
-      if (d2 >= touch * touch) {
-        if constexpr (kFriction) zeta_[e].setZero();
+      const Vec3& ct = centres[k_[e]];
+      // Wall centre in the lab frame (RotateX).
+      const double cw0 = ct[0], cw1 = c * ct[1] - s * ct[2], cw2 = s * ct[1] + c * ct[2];
+      const double d0 = xi[0] - cw0, d1 = xi[1] - cw1, d2 = xi[2] - cw2;
+      const double dd = d0 * d0 + d1 * d1 + d2 * d2;
+      if (dd >= touch * touch) {
+        // Separated: a fresh spring at the next contact. Test before writing: most candidates are
+        // apart and already clear.
+        if constexpr (kFriction) {
+          if (!zeta_[e].isZero(0.0)) zeta_[e].setZero();
+        }
         continue;
       }
-      const double dist = std::sqrt(d2);
-      const Vec3 n = d / dist;
-      const Vec3 wall_velocity = omega_vec.cross(cw + rw * n);
-      ApplyWallContact<kFriction>(params, dt, n, touch - dist, wall_velocity, touch, i, p,
-                                  kFriction ? &zeta_[e] : nullptr, max_overlap_ratio);
+      const double dist = std::sqrt(dd);
+      const double inv = 1.0 / dist;
+      const double n[3] = {d0 * inv, d1 * inv, d2 * inv};
+      const double delta = touch - dist;
+      // Velocity of i relative to the wall at the contact point: v_i + w_i x (-r_i n) minus the
+      // wall's Omega x (c_w + r_w n), Omega = (omega, 0, 0).
+      const double px1 = cw1 + rw * n[1], px2 = cw2 + rw * n[2];
+      const double* vi = p.v[i].data();
+      double v[3] = {vi[0], vi[1] + omega * px2, vi[2] - omega * px1};
+      const double* wi = p.w[i].data();
+      if constexpr (kFriction) {  // v -= r_i (w_i x n)
+        v[0] -= ri * (wi[1] * n[2] - wi[2] * n[1]);
+        v[1] -= ri * (wi[2] * n[0] - wi[0] * n[2]);
+        v[2] -= ri * (wi[0] * n[1] - wi[1] * n[0]);
+      }
+      double f[3], ft[3];
+      ContactKernel<kFriction>(params, n, delta, p.mass[i], v, dt,
+                               kFriction ? zeta_[e].data() : nullptr, f, ft);
+      double* fi = p.f[i].data();
+      fi[0] += f[0];
+      fi[1] += f[1];
+      fi[2] += f[2];
+      if constexpr (kFriction) {  // torque -r_i n x ft
+        double* ti = p.torque[i].data();
+        ti[0] -= ri * (n[1] * ft[2] - n[2] * ft[1]);
+        ti[1] -= ri * (n[2] * ft[0] - n[0] * ft[2]);
+        ti[2] -= ri * (n[0] * ft[1] - n[1] * ft[0]);
+      }
+      if (delta > max_ratio * touch) max_ratio = delta / touch;
     }
   }
+  *max_overlap_ratio = max_ratio;
 }
 
 }  // namespace dem

@@ -19,6 +19,7 @@
 #include <omp.h>
 #include <spdlog/spdlog.h>
 
+#include "core/band_tracker.h"
 #include "core/mean_field_accumulator.h"
 #include "core/observables.h"
 #include "core/recirculation.h"
@@ -39,6 +40,11 @@ constexpr double kRestFraction = 1e-3;
 constexpr double kSkinFraction = 0.2;    // Verlet skin / largest diameter
 constexpr int64_t kParticlesPerThread = 2000;
 constexpr int64_t kNearWallSnapshots = 64;  // for the particle slip estimate
+// Band snapshots are kept up to this many revolutions per requested circulation: a circulation (a
+// ride up with the bed, less than a turn, then a quick run down the surface) takes about half a
+// revolution (2.1 s at 15 rpm, period 4 s, in the paper), so this is ample and bounds the memory.
+constexpr double kBandRevolutionsPerCirculation = 2.0;
+constexpr double kBandInterval = 0.1;  // s of simulated time per band snapshot
 
 using Clock = std::chrono::steady_clock;
 
@@ -59,6 +65,11 @@ Status CheckConfig(const SimConfig& c) {
   if (!(c.rpm > 0.0)) return InvalidArgument("rpm must be > 0");
   if (c.roughness < 0.0) return InvalidArgument("roughness must be >= 0");
   if (c.friction < 0.0 || c.wall_friction < 0.0) return InvalidArgument("friction must be >= 0");
+  const OutputConfig& o = c.outputs;
+  if (o.band && (!(o.band_x_min < o.band_x_max) || o.band_circulations < 1 ||
+                 !(o.band_slab_half_width >= 0.0)))
+    return InvalidArgument("band needs band_x_min < band_x_max, band_circulations >= 1 and "
+                           "band_slab_half_width >= 0");
   return Status::Ok();
 }
 
@@ -230,6 +241,7 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
                               (2.0 * kGravity * config.tumbler_radius + wall_speed * wall_speed);
   limits.escape_radius = config.tumbler_radius + config.roughness + d_max;
   limits.dt_fraction = config.dt_fraction;
+  limits.min_steps_per_contact = config.min_steps_per_contact;
   StabilityGuard guard(limits);
 
   if (Status r = guard.CheckResolution(0, 0.0); !r.ok()) return r;
@@ -266,6 +278,20 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
   if (config.outputs.mean_fields) fields.emplace(config.tumbler_radius, grid_cell);
   std::optional<RecirculationTracker> recirculation;
   if (config.outputs.recirculation) recirculation.emplace(omega, config.tumbler_radius);
+  // The band is timed by the measured recirculation time, so it runs only with it.
+  std::optional<BandTracker> band;
+  if (config.outputs.band && config.outputs.recirculation) {
+    BandOptions bo;
+    bo.x_min = config.outputs.band_x_min;
+    bo.x_max = config.outputs.band_x_max;
+    bo.slab_half_width = config.outputs.band_slab_half_width > 0.0
+                             ? config.outputs.band_slab_half_width
+                             : 1.5 * config.d;
+    bo.circulations = config.outputs.band_circulations;
+    bo.interval_s = kBandInterval;
+    bo.horizon_s = bo.circulations * kBandRevolutionsPerCirculation * period;
+    band.emplace(config.tumbler_radius, grid_cell, bo);
+  }
   // The particle slip needs the free surface, known only at the end: keep the wall shell of the
   // bed at about kNearWallSnapshots guard checks spread over the window.
   std::optional<NearWallSnapshots> near_wall;
@@ -288,6 +314,7 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
         if (++sampled % sample_every != 0) return;
         if (fields) fields->Accumulate(world.particles());
         if (recirculation) recirculation->Observe(world.particles(), world.time());
+        if (band) band->Observe(world.particles(), world.time());
       },
       [&](double ke) {
         ke_sum += ke;
@@ -349,6 +376,11 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
     out.observables.recirculation_computed = true;
     out.observables.recirculation = recirculation->Result();
   }
+  if (band) {
+    BandDeformation b = band->Result(out.observables.recirculation_time_s());
+    out.observables.band_computed = b.snapshots > 0;
+    out.observables.band = std::move(b);
+  }
   spdlog::info("dem job: done, {} steps, {:.3g} s wall, {:.3g} particle-steps/s (sampling), "
                "max overlap ratio {:.3g}, {} list builds",
                out.steps, out.wall_time_s, out.particle_steps_per_second, out.max_overlap_ratio,
@@ -358,6 +390,15 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
                "{:.3g} m at the centre, recirculation {:.3g} s ({} particles), {} trajectories",
                ob.angle_of_repose_deg(), ob.surface_speed_m_s(), ob.flowing_layer_thickness_m(),
                ob.recirculation_time_s(), ob.recirculation.particles, ob.trajectories.size());
+  if (ob.band_computed) {
+    const BandDeformation& b = ob.band;
+    spdlog::info("dem job: band [{:.4g}, {:.4g}] m, {} particles tagged at t = {:.4g} s, shown at "
+                 "t = {:.4g} s after {:.3g} circulations (asked {}, T = {:.3g} s), {} snapshots of "
+                 "{:.3g} s, slab |y| <= {:.3g} m",
+                 b.x_min_m, b.x_max_m, b.tagged_particles, b.tag_time_s, b.time_s, b.circulations,
+                 b.circulations_requested, b.circulation_time_s, b.snapshots, b.interval_s,
+                 b.slab_half_width_m);
+  }
   return out;
 }
 

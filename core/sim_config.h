@@ -24,6 +24,13 @@ struct OutputConfig {
   std::vector<double> topography_planes_y = {0.035, 0.0, -0.035};  // m
   bool wall_profiles = true;     // lines a, b, c and both slip estimates; needs mean_fields
   bool recirculation = true;     // per-particle flowing-layer entries (core/recirculation.h)
+  // Band deformation (core/band_tracker.h): particles tagged in band_x_min <= x <= band_x_max at the
+  // start of sampling, shown after band_circulations recirculation times; needs recirculation (its
+  // measured time is the circulation time). Not derived from the mean fields, only on their grid.
+  bool band = true;
+  double band_x_min = -0.04, band_x_max = -0.03;  // m
+  int band_circulations = 2;
+  double band_slab_half_width = 0.0;  // m, the cut |y| <= this; 0 = 1.5 d
 };
 
 struct SimConfig {
@@ -43,6 +50,9 @@ struct SimConfig {
   // Numerics
   double collision_time = 1e-4;  // tc, s
   double dt_fraction = 50.0;     // tc / dt
+  // Fewest steps per contact the engine accepts (StabilityGuard::CheckResolution). Only the
+  // stability sweep (demd run --unchecked-fidelity) lowers it, to find where runs break down.
+  double min_steps_per_contact = 10.0;
   // Protocol
   double settle_time = 1.0;      // longest settling, s
   double warmup_revolutions = 1.0;

@@ -80,6 +80,17 @@ void World::Rebuild() {
   list_.Build(p_, order, config_.threads);
   if (smooth_) smooth_->SelectCandidates(p_, skin_);
   if (rough_) rough_->Build(p_, theta_, order, config_.threads);
+  // Wall contacts are evaluated by the thread that owns the particle's row: count them in the split.
+  if (smooth_ || rough_) {
+    std::vector<uint32_t> extra(p_.size(), 0);
+    if (smooth_) {
+      for (uint32_t i : smooth_->candidates) extra[i] += 2;
+    }
+    if (rough_) {
+      for (uint32_t i : rough_->particles()) extra[i] += 2 * rough_->candidates(i);
+    }
+    list_.AddRowWork(extra);
+  }
 }
 
 void World::Step() {
@@ -97,7 +108,7 @@ void World::StepImpl() {
                                                      config_.threads);
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
-  if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_))) Rebuild();
+  if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, config_.threads))) Rebuild();
   ComputeForces<kFriction, true>();
   ++steps_;
 }

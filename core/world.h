@@ -47,6 +47,11 @@ class World {
   // Angular velocity of the tumbler (smooth or rough wall) about +x, rad/s; the wall angle integrates
   // it from now on.
   void SetTumblerAngularVelocity(double omega) { omega_ = omega; }
+  // Sets the wall angle, rad, e.g. to continue a saved state whose rough wall had turned.
+  void SetTumblerAngle(double theta) {
+    theta_ = theta;
+    ready_ = false;
+  }
   // Changes the Verlet skin (0 = default) and the re-sort interval; lists are rebuilt before the next
   // step, keeping the contact histories and the current forces.
   void SetNeighborParameters(double skin, int reorder_every) {

@@ -42,7 +42,8 @@ class ConsoleObserver : public dem::RunObserver {
   }
 };
 
-int RunForeground(const std::string& spec_path, const std::string& out_path, int threads) {
+int RunForeground(const std::string& spec_path, const std::string& out_path, int threads,
+                  bool unchecked_fidelity) {
   std::ifstream in(spec_path);
   if (!in) {
     std::fprintf(stderr, "demd run: cannot read %s\n", spec_path.c_str());
@@ -62,11 +63,13 @@ int RunForeground(const std::string& spec_path, const std::string& out_path, int
   limits.hardware_threads = HardwareThreads();
   limits.max_bed_particles = 10'000'000;
   limits.max_wall_particles = 10'000'000;
+  limits.check_fidelity = !unchecked_fidelity;
   auto config = dem::SpecToConfig(spec, limits);
   if (!config.ok()) {
     std::fprintf(stderr, "demd run: invalid spec: %s\n", config.status().message().c_str());
     return 2;
   }
+  if (unchecked_fidelity) config->min_steps_per_contact = 1.0;  // the runtime guards still watch
   ConsoleObserver observer;
   auto info = dem::RunJobToFile(spec, *config, out_path, &observer);
   if (!info.ok()) {
@@ -163,9 +166,13 @@ int main(int argc, char** argv) {
   run->add_option("--spec", spec_path, "JobSpec in protobuf JSON")->required();
   run->add_option("--out", out_path, "HDF5 result to write")->capture_default_str();
   run->add_option("--threads", threads, "Threads (0 = the spec's, else all cores)");
+  bool unchecked_fidelity = false;
+  run->add_flag("--unchecked-fidelity", unchecked_fidelity,
+                "Benchmarks only: run a collision time or dt_fraction that submission would refuse "
+                "as unstable (bench/stability_sweep.py); the runtime guards still stop it");
 
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
   if (*serve) return Serve(listen, data_dir, workers, max_particles, max_wall, port_file);
-  return RunForeground(spec_path, out_path, threads);
+  return RunForeground(spec_path, out_path, threads, unchecked_fidelity);
 }

@@ -314,6 +314,54 @@ Status WriteProfiles(hid_t file, const Observables& o) {
   return Status::Ok();
 }
 
+// /band: the initial and the chosen snapshot of the tagged band on the x-z grid, with x and z
+// attached as dimension scales as in /fields.
+Status WriteBand(hid_t file, const BandDeformation& b) {
+  H5Id g = Group(file, "band");
+  if (!g.ok()) return Internal("cannot write /band");
+  const hsize_t nz = b.nz, nx = b.nx;
+  if (b.compacity.size() != nz * nx || b.initial_compacity.size() != nz * nx)
+    return Internal("cannot write /band: compacity is not nz x nx");
+  std::vector<double> xs(nx), zs(nz);
+  for (hsize_t i = 0; i < nx; ++i) xs[i] = b.origin[0] + static_cast<double>(i) * b.spacing;
+  for (hsize_t i = 0; i < nz; ++i) zs[i] = b.origin[1] + static_cast<double>(i) * b.spacing;
+  H5Id x(WriteDataset(g, "x", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nx}, xs.data()), H5Dclose);
+  H5Id z(WriteDataset(g, "z", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nz}, zs.data()), H5Dclose);
+  H5Id initial(WriteDataset(g, "initial_compacity", H5T_NATIVE_FLOAT, H5T_IEEE_F32LE, {nz, nx},
+                            b.initial_compacity.data()),
+               H5Dclose);
+  H5Id comp(WriteDataset(g, "compacity", H5T_NATIVE_FLOAT, H5T_IEEE_F32LE, {nz, nx},
+                         b.compacity.data()),
+            H5Dclose);
+  if (!x.ok() || !z.ok() || !initial.ok() || !comp.ok()) return Internal("cannot write /band");
+  H5DSset_scale(x, "x");
+  H5DSset_scale(z, "z");
+  AttrString(x, "units", "m");
+  AttrString(z, "units", "m");
+  for (hid_t ds : {hid_t(initial), hid_t(comp)}) {
+    H5DSattach_scale(ds, z, 0);
+    H5DSattach_scale(ds, x, 1);
+    AttrString(ds, "units", "1");
+  }
+  AttrDouble(initial, "time_s", b.initial_time_s);
+  AttrDouble(comp, "time_s", b.time_s);
+  AttrVector(g, "origin", b.origin, 2);
+  AttrDouble(g, "spacing", b.spacing);
+  AttrDouble(g, "x_min", b.x_min_m);
+  AttrDouble(g, "x_max", b.x_max_m);
+  AttrDouble(g, "tag_time_s", b.tag_time_s);
+  AttrDouble(g, "initial_time_s", b.initial_time_s);
+  AttrDouble(g, "time_s", b.time_s);
+  AttrDouble(g, "circulations", b.circulations);
+  AttrInt(g, "circulations_requested", b.circulations_requested);
+  AttrDouble(g, "circulation_time_s", b.circulation_time_s);
+  AttrDouble(g, "slab_half_width_m", b.slab_half_width_m);
+  AttrInt(g, "tagged_particles", b.tagged_particles);
+  AttrDouble(g, "interval_s", b.interval_s);
+  AttrInt(g, "snapshots", b.snapshots);
+  return Status::Ok();
+}
+
 std::string XmlEscape(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -418,6 +466,10 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
       Status s = WriteProfiles(file, ob);
       if (s.ok() && config.outputs.trajectories) s = WriteTrajectories(file, ob);
       if (s.ok() && config.outputs.topography) s = WriteTopography(file, ob.bulk.flowing_layer);
+      if (!s.ok()) return s;
+    }
+    if (config.outputs.band && ob.band_computed) {
+      Status s = WriteBand(file, ob.band);
       if (!s.ok()) return s;
     }
 

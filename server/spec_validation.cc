@@ -6,6 +6,8 @@
 #include <sstream>
 #include <string>
 
+#include "core/fidelity.h"
+
 namespace dem {
 namespace {
 
@@ -57,7 +59,7 @@ constexpr double kPaperRadius = 0.07;
 constexpr int kMaxSeeds = 64;
 constexpr int kMaxPlanes = 16;
 
-// outputs.trajectories ... outputs.recirculation, after tumbler_diameter and mean_fields.
+// outputs.trajectories ... outputs.band_slab_half_width, after tumbler_diameter, d and mean_fields.
 void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
   if (!v.status().ok()) return;  // R may be unusable
   OutputConfig& out = c.outputs;
@@ -109,6 +111,32 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
       v.Check(field.c_str(), o.topography_planes_y(i), {-r, r, true, true, "m (|y| < R)"});
     }
   }
+
+  // The band is shown after whole circulations timed by the measured recirculation time: asked for
+  // without it, refused rather than silently dropped or silently turning recirculation on.
+  if (o.has_band() && o.band() && !out.recirculation)
+    v.Fail("outputs.band needs outputs.recirculation: the band is shown after a whole number of "
+           "circulations, timed by the measured recirculation time");
+  out.band = o.has_band() ? o.band() : out.recirculation;
+  const double x_min = o.has_band_x_min() ? o.band_x_min() : -0.04 * scale;
+  const double x_max = o.has_band_x_max() ? o.band_x_max() : -0.03 * scale;
+  v.Check("outputs.band_x_min", x_min, {-r, r, true, true, "m (|x| < R)"});
+  v.Check("outputs.band_x_max", x_max, {-r, r, true, true, "m (|x| < R)"});
+  if (v.status().ok() && !(x_min < x_max))
+    v.Fail("outputs.band_x_min = " + Fmt(x_min) + " m must be below outputs.band_x_max = " +
+           Fmt(x_max) + " m");
+  out.band_x_min = x_min;
+  out.band_x_max = x_max;
+  const double n = o.has_band_circulations() ? o.band_circulations() : 2;
+  v.Check("outputs.band_circulations", n, {1, 10});
+  out.band_circulations = static_cast<int>(n);
+  // 0 = 1.5 d: three particle layers, enough to count and still a cut through the middle. Below
+  // d / 2 the slab is thinner than a particle and holds mostly noise.
+  const double w = o.has_band_slab_half_width() ? o.band_slab_half_width() : 0.0;
+  if (!std::isfinite(w) || w != 0.0)
+    v.Check("outputs.band_slab_half_width", w,
+            {0.5 * c.d, 0.5 * r, false, false, "m (d / 2 to R / 2, or 0 for 1.5 d)"});
+  out.band_slab_half_width = w != 0.0 ? w : 1.5 * c.d;
 }
 
 }  // namespace
@@ -140,9 +168,27 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   c.sample_revolutions = opt("sample_revolutions", spec.has_sample_revolutions(),
                              spec.sample_revolutions(), 1.0, {0.0, 1000.0, true, false});
   c.seed = spec.has_seed() ? spec.seed() : 1;
-  c.collision_time = opt("collision_time", spec.has_collision_time(), spec.collision_time(), 1e-4,
-                         {1e-5, 1e-2, false, false, "s"});
-  c.dt_fraction = opt("dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(), 50.0, {1.0, 1000.0});
+  FidelityPreset preset = FidelityPreset::kReference;
+  switch (spec.fidelity()) {
+    case v1::FIDELITY_UNSPECIFIED:
+    case v1::FIDELITY_REFERENCE:
+      break;
+    case v1::FIDELITY_BALANCED:
+      preset = FidelityPreset::kBalanced;
+      break;
+    case v1::FIDELITY_FAST:
+      preset = FidelityPreset::kFast;
+      break;
+    default:
+      v.Fail("fidelity = " + std::to_string(static_cast<int>(spec.fidelity())) +
+             " is not one of REFERENCE (1), BALANCED (2), FAST (3)");
+  }
+  const NumericalSetting numerics = PresetSetting(preset);
+  c.collision_time = opt("collision_time", spec.has_collision_time(), spec.collision_time(),
+                         numerics.collision_time, {1e-5, 1e-2, false, false, "s"});
+  // The lower end of dt_fraction is a stability limit, checked with its explanation below.
+  c.dt_fraction = opt("dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(),
+                      numerics.dt_fraction, {1.0, 1000.0});
   c.restitution = opt("restitution", spec.has_restitution(), spec.restitution(), 0.87, {0.0, 1.0, true});
   c.friction = opt("friction", spec.has_friction(), spec.friction(), 0.7, {0.0, 2.0});
   c.wall_friction = opt("wall_friction", spec.has_wall_friction(), spec.wall_friction(), c.friction,
@@ -172,6 +218,12 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   if (spec.name().size() > 200) v.Fail("name is " + std::to_string(spec.name().size()) +
                                        " characters long; at most 200 are allowed");
   if (!v.status().ok()) return v.status();
+
+  // Numerics the ranges alone do not catch: refused here, with the nearest stable setting, rather
+  // than queued to be stopped by a guard (core/fidelity.h).
+  if (limits.check_fidelity) {
+    if (Status f = CheckFidelity(c); !f.ok()) return f;
+  }
 
   // Geometry that the ranges alone do not catch.
   if (c.d > 0.25 * c.tumbler_radius) {
@@ -228,6 +280,11 @@ v1::JobSpec EffectiveSpec(const SimConfig& c, const v1::JobSpec& spec) {
   for (double y : c.outputs.topography_planes_y) o->add_topography_planes_y(y);
   o->set_wall_profiles(c.outputs.wall_profiles);
   o->set_recirculation(c.outputs.recirculation);
+  o->set_band(c.outputs.band);
+  o->set_band_x_min(c.outputs.band_x_min);
+  o->set_band_x_max(c.outputs.band_x_max);
+  o->set_band_circulations(static_cast<uint32_t>(c.outputs.band_circulations));
+  o->set_band_slab_half_width(c.outputs.band_slab_half_width);
   return e;
 }
 

@@ -15,6 +15,9 @@ struct ServerLimits {
   int64_t max_bed_particles = 2'000'000;
   int64_t max_wall_particles = 3'000'000;
   int hardware_threads = 1;  // threads = 0 resolves to this
+  // Refuse collision times and dt fractions outside the stable region (core/fidelity.h). Off only
+  // for `demd run --unchecked-fidelity`, the stability sweep's way to find that region.
+  bool check_fidelity = true;
 };
 
 StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits);

@@ -11,6 +11,8 @@ Writes, for what the file holds (a job that did not ask for an observable gets n
                           with both slip estimates
   compacity_x0.png        compacity in the equatorial plane x = 0 with the 0.2-0.4 iso-contours, the
                           mean velocity in that plane and the fitted free surface
+  band.png                the tagged band in the x-z plane (cut at y = 0): iso-compacity 0.2, 0.3,
+                          0.4 after the circulations reached (solid) and at the start (dashed)
 Prints the path of each file written. Exit status: 0 on success, 1 when there is nothing to plot or
 a figure fails, 2 when RESULT.h5 cannot be read as a result file. Needs Python 3 with matplotlib,
 h5py and numpy (Debian: python3-matplotlib python3-h5py, see scripts/install-deps).
@@ -191,6 +193,53 @@ def compacity_slice(f, out_dir, r):
     return [save(fig, out_dir, "compacity_x0.png")]
 
 
+def band(f, out_dir, r):
+    g = f["band"]
+    x, z = g["x"][...], g["z"][...]
+    final = g["compacity"][...].astype(float)  # (nz, nx)
+    initial = g["initial_compacity"][...].astype(float)
+    h = float(attr(g, "spacing"))
+    levels = [0.2, 0.3, 0.4]
+    colours = ["tab:blue", "tab:red", "tab:green"]
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    extent = [mm(x[0] - h / 2), mm(x[-1] + h / 2), mm(z[0] - h / 2), mm(z[-1] + h / 2)]
+    im = ax.imshow(final, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=0.65)
+    fig.colorbar(im, ax=ax, label="compacity of the tagged particles")
+    xx, zz = np.meshgrid(mm(x), mm(z))
+    # contour() warns and draws nothing when no level is crossed (a band too thin for the grid).
+    for field, style in ((final, "solid"), (initial, "dashed")):
+        if np.nanmax(field) >= levels[0]:
+            cs = ax.contour(xx, zz, field, levels=levels, colors=colours, linewidths=1.0,
+                            linestyles=style)
+            if style == "solid":
+                ax.clabel(cs, fontsize=7)
+    for xb in (attr(g, "x_min"), attr(g, "x_max")):
+        ax.axvline(mm(xb), color="0.3", ls="--", lw=0.8)
+    if "profiles" in f and "free_surface_equator" in f["profiles"]:
+        z0 = attr(f["profiles"]["free_surface_equator"], "z0_m")
+        if np.isfinite(z0):  # the free surface at y = 0, the height of the cut face's top
+            ax.axhline(mm(z0), color="0.5", ls=":", lw=0.8)
+    circle(ax, mm(r))
+    ax.plot([], [], color="k", ls="solid", label="t = %.2f s" % attr(g, "time_s"))
+    ax.plot([], [], color="k", ls="dashed", label="t = %.2f s (start)" % attr(g, "initial_time_s"))
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_xlim(-mm(r), mm(r))
+    ax.set_ylim(-mm(r), mm(r))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm, axial)")
+    ax.set_ylabel("z (mm)")
+    n, t = attr(g, "circulations"), attr(g, "circulation_time_s")
+    if np.isfinite(n):
+        reached = "after %s circulations (T = %.2f s)" % (
+            "%d" % round(n) if float(n).is_integer() else "%.2f" % n, t)
+    else:
+        reached = "circulations unknown (no recirculation time)"
+    ax.set_title("Band %.0f to %.0f mm, |y| <= %.1f mm, %s" % (
+        mm(attr(g, "x_min")), mm(attr(g, "x_max")), mm(attr(g, "slab_half_width_m")), reached),
+        fontsize=9)
+    return [save(fig, out_dir, "band.png")]
+
+
 def main(argv):
     parser = argparse.ArgumentParser(prog="demctl plot", description=__doc__.split("\n\n")[0])
     parser.add_argument("result", help="HDF5 result file of demd")
@@ -210,7 +259,7 @@ def main(argv):
         written = []
         failed = False
         for group, draw in (("trajectories", trajectories), ("topography", topography),
-                            ("profiles", profiles), ("fields", compacity_slice)):
+                            ("profiles", profiles), ("fields", compacity_slice), ("band", band)):
             if group not in f:
                 continue
             try:
@@ -219,7 +268,8 @@ def main(argv):
                 print("demctl plot: %s: %s: %s" % (group, type(e).__name__, e), file=sys.stderr)
                 failed = True
         if not written:
-            print("demctl plot: nothing to plot in %s (no /fields, /trajectories, /topography, /profiles)"
+            print("demctl plot: nothing to plot in %s (no /fields, /trajectories, /topography, "
+                  "/profiles, /band)"
                   % args.result, file=sys.stderr)
             return 1
         return 1 if failed else 0

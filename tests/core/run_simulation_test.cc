@@ -87,6 +87,18 @@ TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   EXPECT_GT(ob.near_wall_snapshots, 0);
   EXPECT_LE(ob.near_wall_snapshots, 64);
   EXPECT_TRUE(ob.recirculation_computed);
+  // The band: tagged at the window's first sample, on the mean-field grid's x and z cells.
+  ASSERT_TRUE(ob.band_computed);
+  EXPECT_GT(ob.band.tagged_particles, 0);
+  EXPECT_LT(ob.band.tagged_particles, o.particle_count);
+  EXPECT_EQ(ob.band.nx, o.fields.nx);
+  EXPECT_EQ(ob.band.nz, o.fields.nz);
+  EXPECT_DOUBLE_EQ(ob.band.origin[0], o.fields.origin[0]);
+  EXPECT_DOUBLE_EQ(ob.band.spacing, o.fields.spacing);
+  EXPECT_EQ(ob.band.compacity.size(), static_cast<size_t>(o.fields.nx * o.fields.nz));
+  EXPECT_GE(ob.band.tag_time_s, o.fields.window_start_s);
+  EXPECT_LE(ob.band.time_s, o.fields.window_end_s);
+  EXPECT_DOUBLE_EQ(ob.band.slab_half_width_m, 1.5 * c.d);
   EXPECT_DOUBLE_EQ(obs.last_frame.window_end_s, o.fields.window_end_s);
   EXPECT_TRUE(Same(obs.last_frame.angle_of_repose_deg, ob.angle_of_repose_deg()));
   EXPECT_TRUE(Same(obs.last_frame.flowing_layer_thickness_m, ob.flowing_layer_thickness_m()));
@@ -109,6 +121,7 @@ TEST(RunSimulationTest, ObservablesNotAskedForAreNotComputed) {
   EXPECT_EQ(ob.near_wall_snapshots, 0);
   EXPECT_FALSE(ob.recirculation_computed);
   EXPECT_TRUE(std::isnan(ob.recirculation_time_s()));
+  EXPECT_FALSE(ob.band_computed);  // timed by the recirculation time: not without it
 
   c.outputs.mean_fields = false;
   r = RunSimulation(c, nullptr);

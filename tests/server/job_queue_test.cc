@@ -90,10 +90,17 @@ TEST(JobQueue, BadSubmissionLeavesOtherJobsAlone) {
 
 TEST(JobQueue, UnstableJobFailsWithCauseAndWritesNoResult) {
   testing::TempDir dir;
-  auto q = OpenQueue(dir);
+  // Submission refuses dt_fraction 1.2 (core/fidelity.h); with that check off, as for the
+  // stability sweep, the engine must stop the job itself, name the cause and leave no file.
+  JobQueueOptions o;
+  o.data_dir = dir.path().string();
+  o.limits.check_fidelity = false;
+  auto opened = JobQueue::Open(o);
+  ASSERT_TRUE(opened.ok()) << opened.status().message();
+  auto& q = *opened;
   q->Start();
   v1::JobSpec spec = testing::TinySpec();
-  spec.set_dt_fraction(1.2);  // omega_0 dt > 2: velocity Verlet diverges, the guards must stop it
+  spec.set_dt_fraction(1.2);
   auto job = q->Submit(spec);
   ASSERT_TRUE(job.ok());
   ASSERT_TRUE(testing::WaitFor([&] { return IsTerminal(StateOf(*q, job->id())); }, seconds(60)));

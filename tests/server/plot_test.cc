@@ -46,6 +46,11 @@ TEST(DemctlPlot, DrawsEveryFigureOfARealResult) {
             0)
       << "see " << (dir / "demd.log");
   EXPECT_TRUE(std::filesystem::exists(dir / "r.xmf"));  // demd run writes it next to --out
+  hid_t f = H5Fopen(result.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const bool has_band = H5Lexists(f, "band", H5P_DEFAULT) > 0;
+  H5Fclose(f);
+  EXPECT_TRUE(has_band) << "the band is on by default";
 
   const std::string plots = dir / "plots";
   const std::string listing = dir / "plot.out";
@@ -54,7 +59,7 @@ TEST(DemctlPlot, DrawsEveryFigureOfARealResult) {
   std::ifstream printed(listing);
   const std::string out((std::istreambuf_iterator<char>(printed)), std::istreambuf_iterator<char>());
   for (const char* name : {"trajectories_top.png", "trajectories_side.png", "topography.png",
-                           "profiles.png", "compacity_x0.png"}) {
+                           "profiles.png", "compacity_x0.png", "band.png"}) {
     const std::string path = plots + "/" + name;
     EXPECT_TRUE(IsPng(path)) << path;
     EXPECT_GT(std::filesystem::file_size(path), 1000u) << path;
@@ -72,6 +77,28 @@ TEST(DemctlPlot, RefusesWhatIsNotAResult) {
                   " 2> /dev/null"),
             2);
   EXPECT_FALSE(std::filesystem::exists(dir / "p/compacity_x0.png"));
+}
+
+// band.png comes with /band and only with it.
+TEST(DemctlPlot, BandFigureOnlyWithTheBand) {
+  if (!PlottingAvailable())
+    GTEST_SKIP() << client::PlotInterpreter() << " cannot import matplotlib and h5py";
+  testing::TempDir dir;
+  v1::JobSpec spec = testing::TinySpec(0.05);
+  spec.mutable_outputs()->set_band(false);
+  std::string json;
+  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(spec, &json).ok());
+  std::ofstream(dir / "spec.json") << json;
+  const std::string result = dir / "r.h5";
+  ASSERT_EQ(Shell(std::string(DEMD_PATH) + " run --spec " + (dir / "spec.json") + " --out " + result +
+                  " > " + (dir / "demd.log") + " 2>&1"),
+            0)
+      << "see " << (dir / "demd.log");
+  ASSERT_EQ(Shell(std::string(DEMCTL_PATH) + " plot " + result + " -o " + (dir / "p") +
+                  " > /dev/null"),
+            0);
+  EXPECT_TRUE(IsPng(dir / "p/compacity_x0.png"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "p/band.png"));
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <hdf5_hl.h>
 
 #include "server/spec_validation.h"
 #include "tests/server/test_util.h"
@@ -219,6 +220,94 @@ TEST(ResultWriter, WritesTheObservables) {
   H5Fclose(f);
 }
 
+// A band of recognisable numbers on a 4 x 3 (x, z) grid.
+void AddBand(RunOutput& out) {
+  Observables& o = out.observables;
+  o.band_computed = true;
+  BandDeformation& b = o.band;
+  b.nx = 4;
+  b.nz = 3;
+  b.origin[0] = -0.015;
+  b.origin[1] = -0.02;
+  b.spacing = 0.01;
+  for (int c = 0; c < b.nx * b.nz; ++c) {
+    b.initial_compacity.push_back(0.05f * c);
+    b.compacity.push_back(0.5f - 0.03f * c);
+  }
+  b.x_min_m = -0.04;
+  b.x_max_m = -0.03;
+  b.slab_half_width_m = 0.006;
+  b.tagged_particles = 321;
+  b.tag_time_s = 1.25;
+  b.initial_time_s = 1.3;
+  b.time_s = 5.45;
+  b.interval_s = 0.1;
+  b.snapshots = 43;
+  b.circulations_requested = 2;
+  b.circulations = 2.0;
+  b.circulation_time_s = 2.1;
+}
+
+TEST(ResultWriter, WritesTheBand) {
+  testing::TempDir dir;
+  const std::string path = dir / "r.h5";
+  v1::JobSpec spec = testing::TinySpec();
+  auto config = SpecToConfig(spec, ServerLimits{});
+  ASSERT_TRUE(config.ok());
+  RunOutput out = SyntheticOutput(5);
+  AddBand(out);
+  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, out).ok());
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  EXPECT_EQ(testing::ReadIntAttr(f, "spec", "outputs.band"), 1);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "spec", "outputs.band_x_min"), -0.04);
+  EXPECT_EQ(testing::ReadIntAttr(f, "spec", "outputs.band_circulations"), 2);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "spec", "outputs.band_slab_half_width"), 0.012);
+  // (nz, nx), x fastest, stored as float.
+  EXPECT_EQ(testing::DatasetDims(f, "/band/compacity"), (std::vector<hsize_t>{3, 4}));
+  EXPECT_EQ(testing::DatasetDims(f, "/band/initial_compacity"), (std::vector<hsize_t>{3, 4}));
+  const std::vector<double> comp = testing::ReadDoubles(f, "/band/compacity");
+  ASSERT_EQ(comp.size(), 12u);
+  EXPECT_FLOAT_EQ(comp[2 * 4 + 1], 0.5f - 0.03f * 9);
+  EXPECT_FLOAT_EQ(testing::ReadDoubles(f, "/band/initial_compacity")[7], 0.05f * 7);
+  hid_t ds = H5Dopen2(f, "/band/compacity", H5P_DEFAULT);
+  hid_t type = H5Dget_type(ds);
+  EXPECT_EQ(H5Tget_class(type), H5T_FLOAT);
+  EXPECT_EQ(H5Tget_size(type), 4u);
+  H5Tclose(type);
+  // x and z attached as dimension scales, cell centres from origin and spacing.
+  hid_t xs = H5Dopen2(f, "/band/x", H5P_DEFAULT);
+  hid_t zs = H5Dopen2(f, "/band/z", H5P_DEFAULT);
+  EXPECT_GT(H5DSis_attached(ds, zs, 0), 0);
+  EXPECT_GT(H5DSis_attached(ds, xs, 1), 0);
+  H5Dclose(zs);
+  H5Dclose(xs);
+  H5Dclose(ds);
+  const std::vector<double> x = testing::ReadDoubles(f, "/band/x");
+  ASSERT_EQ(x.size(), 4u);
+  EXPECT_DOUBLE_EQ(x[3], -0.015 + 0.03);
+  const std::vector<double> z = testing::ReadDoubles(f, "/band/z");
+  ASSERT_EQ(z.size(), 3u);
+  EXPECT_DOUBLE_EQ(z[2], -0.02 + 0.02);
+  EXPECT_EQ(testing::ReadDoubleVectorAttr(f, "band", "origin"), (std::vector<double>{-0.015, -0.02}));
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "spacing"), 0.01);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "x_min"), -0.04);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "x_max"), -0.03);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "tag_time_s"), 1.25);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "initial_time_s"), 1.3);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "time_s"), 5.45);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/band/compacity", "time_s"), 5.45);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "circulations"), 2.0);
+  EXPECT_EQ(testing::ReadIntAttr(f, "band", "circulations_requested"), 2);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "circulation_time_s"), 2.1);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "slab_half_width_m"), 0.006);
+  EXPECT_EQ(testing::ReadIntAttr(f, "band", "tagged_particles"), 321);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "interval_s"), 0.1);
+  EXPECT_EQ(testing::ReadIntAttr(f, "band", "snapshots"), 43);
+  EXPECT_EQ(testing::ReadIntAttr(f, "summary", "complete"), 1);
+  H5Fclose(f);
+}
+
 TEST(ResultWriter, ObservablesNotComputedAreNaNOrAbsent) {
   testing::TempDir dir;
   const std::string path = dir / "r.h5";
@@ -235,7 +324,7 @@ TEST(ResultWriter, ObservablesNotComputedAreNaNOrAbsent) {
   for (const char* a : {"angle_of_repose_deg", "surface_speed_m_s", "flowing_layer_thickness_m",
                         "recirculation_time_s"})
     EXPECT_TRUE(std::isnan(testing::ReadDoubleAttr(f, "summary", a))) << a;
-  for (const char* g : {"trajectories", "topography", "profiles"})
+  for (const char* g : {"trajectories", "topography", "profiles", "band"})
     EXPECT_EQ(H5Lexists(f, g, H5P_DEFAULT), 0) << g;
   H5Fclose(f);
 }

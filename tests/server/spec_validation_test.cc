@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/fidelity.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -280,6 +281,153 @@ TEST(SpecValidation, EffectiveSpecRecordsTheObservableChoices) {
   EXPECT_EQ(again->outputs.trajectory_seeds_x, c->outputs.trajectory_seeds_x);
   EXPECT_EQ(again->outputs.topography_planes_y, c->outputs.topography_planes_y);
   EXPECT_FALSE(again->outputs.wall_profiles);
+}
+
+TEST(SpecValidation, BandDefaultsAreThePapersScaledWithTheTumbler) {
+  StatusOr<SimConfig> c = SpecToConfig(Good(), ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_TRUE(c->outputs.band);
+  EXPECT_NEAR(c->outputs.band_x_min, -0.04, 1e-15);
+  EXPECT_NEAR(c->outputs.band_x_max, -0.03, 1e-15);
+  EXPECT_EQ(c->outputs.band_circulations, 2);
+  EXPECT_DOUBLE_EQ(c->outputs.band_slab_half_width, 0.006);  // 1.5 d
+  v1::JobSpec big = Good();
+  big.set_tumbler_diameter(0.28);
+  c = SpecToConfig(big, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_NEAR(c->outputs.band_x_min, -0.08, 1e-15);
+  EXPECT_NEAR(c->outputs.band_x_max, -0.06, 1e-15);
+  EXPECT_DOUBLE_EQ(c->outputs.band_slab_half_width, 0.006);  // particle layers, not scaled
+}
+
+TEST(SpecValidation, BandFieldsInRange) {
+  auto with = [](auto set) {
+    v1::JobSpec s = Good();
+    set(s.mutable_outputs());
+    return s;
+  };
+  ExpectRefused(with([](v1::OutputSpec* o) { o->set_band_x_min(-0.07); }), "outputs.band_x_min",
+                "(-0.07, 0.07) m");
+  ExpectRefused(with([](v1::OutputSpec* o) { o->set_band_x_max(0.08); }), "outputs.band_x_max",
+                "(-0.07, 0.07) m");
+  ExpectRefused(with([](v1::OutputSpec* o) { o->set_band_x_max(std::nan("")); }),
+                "outputs.band_x_max", "finite");
+  // -0.02 is above the default band_x_max -0.03: both named.
+  const v1::JobSpec crossed = with([](v1::OutputSpec* o) { o->set_band_x_min(-0.02); });
+  ExpectRefused(crossed, "outputs.band_x_min = -0.02 m", "must be below outputs.band_x_max = -0.03");
+  for (uint32_t n : {0u, 11u})
+    ExpectRefused(with([n](v1::OutputSpec* o) { o->set_band_circulations(n); }),
+                  "outputs.band_circulations", "[1, 10]");
+  for (double w : {0.001, -0.003, 0.036})
+    ExpectRefused(with([w](v1::OutputSpec* o) { o->set_band_slab_half_width(w); }),
+                  "outputs.band_slab_half_width", "[0.002, 0.035] m (d / 2 to R / 2, or 0 for 1.5 d)");
+  StatusOr<SimConfig> c = SpecToConfig(with([](v1::OutputSpec* o) {
+                                         o->set_band_x_min(0.01);
+                                         o->set_band_x_max(0.02);
+                                         o->set_band_circulations(10);
+                                         o->set_band_slab_half_width(0.002);
+                                       }),
+                                       ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->outputs.band_x_min, 0.01);
+  EXPECT_DOUBLE_EQ(c->outputs.band_x_max, 0.02);
+  EXPECT_EQ(c->outputs.band_circulations, 10);
+  EXPECT_DOUBLE_EQ(c->outputs.band_slab_half_width, 0.002);
+}
+
+TEST(SpecValidation, BandNeedsRecirculation) {
+  v1::JobSpec s = Good();
+  s.mutable_outputs()->set_recirculation(false);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_FALSE(c->outputs.band);  // unset: follows recirculation
+  s.mutable_outputs()->set_band(true);
+  ExpectRefused(s, "outputs.band", "needs outputs.recirculation");
+  v1::JobSpec no_fields = Good();
+  no_fields.mutable_outputs()->set_mean_fields(false);
+  c = SpecToConfig(no_fields, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_TRUE(c->outputs.band);  // from the particles, on the grid only
+}
+
+TEST(SpecValidation, EffectiveSpecRecordsTheBand) {
+  v1::JobSpec s = Good();
+  s.mutable_outputs()->set_band_circulations(3);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok());
+  const v1::JobSpec e = EffectiveSpec(*c, s);
+  EXPECT_TRUE(e.outputs().has_band() && e.outputs().band());
+  EXPECT_NEAR(e.outputs().band_x_min(), -0.04, 1e-15);
+  EXPECT_NEAR(e.outputs().band_x_max(), -0.03, 1e-15);
+  EXPECT_EQ(e.outputs().band_circulations(), 3u);
+  EXPECT_DOUBLE_EQ(e.outputs().band_slab_half_width(), 0.006);
+  StatusOr<SimConfig> again = SpecToConfig(e, ServerLimits{});
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  EXPECT_EQ(again->outputs.band_x_min, c->outputs.band_x_min);
+  EXPECT_EQ(again->outputs.band_slab_half_width, c->outputs.band_slab_half_width);
+  EXPECT_EQ(again->outputs.band_circulations, 3);
+}
+
+}  // namespace
+}  // namespace dem
+
+namespace dem {
+namespace {
+
+// Presets set both numerical knobs; an explicit knob overrides its preset value.
+TEST(SpecValidationFidelity, PresetsAndOverrides) {
+  v1::JobSpec s = Good();
+  s.set_fidelity(v1::FIDELITY_FAST);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->collision_time, PresetSetting(FidelityPreset::kFast).collision_time);
+  EXPECT_DOUBLE_EQ(c->dt_fraction, PresetSetting(FidelityPreset::kFast).dt_fraction);
+  s.set_dt_fraction(40);
+  c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->dt_fraction, 40);
+  EXPECT_DOUBLE_EQ(c->collision_time, PresetSetting(FidelityPreset::kFast).collision_time);
+  s.set_fidelity(static_cast<v1::Fidelity>(7));
+  ExpectRefused(s, "fidelity", "REFERENCE (1), BALANCED (2), FAST (3)");
+}
+
+// Too few steps per collision: refused at submission with the nearest stable setting, which itself
+// is accepted.
+TEST(SpecValidationFidelity, UnderResolvedContactRefusedWithNearestStableSetting) {
+  v1::JobSpec s = Good();
+  s.set_dt_fraction(5);
+  ExpectRefused(s, "dt_fraction = 5", "nearest stable setting: dt_fraction = 10");
+  s.set_dt_fraction(10);
+  EXPECT_TRUE(SpecToConfig(s, ServerLimits{}).ok());
+  // Only `demd run --unchecked-fidelity` (the stability sweep) gets past it.
+  ServerLimits unchecked;
+  unchecked.check_fidelity = false;
+  s.set_dt_fraction(5);
+  EXPECT_TRUE(SpecToConfig(s, unchecked).ok());
+}
+
+// Too soft: the suggested collision time is the scene's limit rounded down, and is accepted; the
+// limit scales with d (a 1 mm bed needs stiffer contacts than a 4 mm one).
+TEST(SpecValidationFidelity, SoftContactRefusedWithNearestStableSetting) {
+  v1::JobSpec s = Good();
+  s.set_collision_time(5e-3);
+  StatusOr<SimConfig> refused = SpecToConfig(s, ServerLimits{});
+  ASSERT_FALSE(refused.ok());
+  const std::string m = refused.status().message();
+  EXPECT_NE(m.find("collision_time = 0.005 s"), std::string::npos) << m;
+  const std::string key = "nearest stable setting: collision_time = ";
+  const size_t at = m.find(key);
+  ASSERT_NE(at, std::string::npos) << m;
+  const double suggested = std::stod(m.substr(at + key.size()));
+  EXPECT_GT(suggested, 1e-3);  // the fast preset stays allowed for bench-4mm
+  EXPECT_LT(suggested, 5e-3);
+  s.set_collision_time(suggested);
+  EXPECT_TRUE(SpecToConfig(s, ServerLimits{}).ok());
+  SimConfig small;
+  small.d = 0.001;
+  SimConfig big;
+  big.d = 0.004;
+  EXPECT_NEAR(MaxStableCollisionTime(small) / MaxStableCollisionTime(big), 0.25, 1e-12);
 }
 
 }  // namespace

@@ -1,0 +1,52 @@
+// Numerical fidelity of a job: the collision time tc (the contact stiffness; steps per simulated
+// second scale as 1/tc) and the steps per collision, dt_fraction = tc / dt. Together they set the
+// cost of a job and its accuracy. This file holds
+//  - the presets the service offers (`fidelity` in the JobSpec), points of the error-versus-cost
+//    front measured by bench/fidelity_sweep.py (bench/RESULTS.md);
+//  - the stability region, checked when a job is submitted: a setting outside it is refused with
+//    the nearest setting inside, rather than queued to fail (or worse, to finish with wrong numbers).
+//
+// Two limits, both from the contact law (core/contact_law.h):
+//  - dt_fraction >= kMinStepsPerContact. Velocity Verlet stays bounded down to about 1.6 steps per
+//    contact, but the restitution drifts: e = 0.8696 at tc/50, 0.896 at tc/10, 1.06 at tc/3
+//    (collisions then create energy). Ten steps keep e within 3%.
+//  - the peak overlap of the hardest impact the scene can produce stays below kMaxPeakOverlap of
+//    the smallest diameter. An undamped contact of approach speed v reaches delta = v tc / pi, and no
+//    particle in the tumbler hits anything faster than v_max = sqrt(2 g D) + omega R (a fall across
+//    the whole diameter D plus the wall speed), so tc <= kMaxPeakOverlap pi d_min / v_max. The
+//    runtime guard stops a job at an overlap of 0.2 diameters, the same figure, but v_max is a
+//    worst case that a 30%-full tumbler never produces (its fastest particles run down the free
+//    surface at a few tenths of m/s), so the real peak overlaps stay several times below it. The
+//    stability sweep (bench/stability_sweep.py) measured where runs really break.
+#pragma once
+
+#include <string>
+
+#include "core/sim_config.h"
+#include "core/status.h"
+
+namespace dem {
+
+enum class FidelityPreset { kReference, kBalanced, kFast };
+
+struct NumericalSetting {
+  double collision_time = 1e-4;  // s
+  double dt_fraction = 50.0;
+};
+
+constexpr double kMinStepsPerContact = 10.0;
+constexpr double kMaxPeakOverlap = 0.2;  // of the smallest diameter, for the hardest impact
+
+NumericalSetting PresetSetting(FidelityPreset preset);
+const char* PresetName(FidelityPreset preset);
+
+// Fastest impact speed the scene can produce, m/s (see above).
+double MaxImpactSpeed(const SimConfig& c);
+// Largest stable collision time of the scene, s.
+double MaxStableCollisionTime(const SimConfig& c);
+
+// OK, or InvalidArgument naming the field, why the setting is unstable, and the nearest stable
+// setting (the other knob kept as given).
+Status CheckFidelity(const SimConfig& c);
+
+}  // namespace dem
