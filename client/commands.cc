@@ -362,6 +362,17 @@ JobSpec BuildSpec(const SpecFlags& f, std::istream* stdin_stream) {
   SetNumber(f.settle_time, "--settle-time", D::kTime, [&](double v) { spec.set_settle_time(v); });
   if (f.threads) spec.set_threads(static_cast<std::uint32_t>(ParseUnsigned(*f.threads, "--threads", UINT32_MAX)));
   if (f.name) spec.set_name(*f.name);
+  if (f.fidelity) {
+    if (*f.fidelity == "reference") {
+      spec.set_fidelity(dem::v1::FIDELITY_REFERENCE);
+    } else if (*f.fidelity == "balanced") {
+      spec.set_fidelity(dem::v1::FIDELITY_BALANCED);
+    } else if (*f.fidelity == "fast") {
+      spec.set_fidelity(dem::v1::FIDELITY_FAST);
+    } else {
+      throw UsageError("--fidelity " + *f.fidelity + ": expected reference, balanced or fast");
+    }
+  }
   SetNumber(f.grid_cell, "--grid-cell", D::kLength,
             [&](double v) { spec.mutable_outputs()->set_grid_cell(v); });
   SetNumber(f.frame_interval, "--frame-interval", D::kTime,

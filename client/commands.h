@@ -60,7 +60,8 @@ struct SpecFlags {
   std::optional<std::string> spec_file;  // JobSpec in protobuf JSON; "-" reads stdin
   std::optional<std::string> fill, roughness, rpm, d, tumbler_diameter, warmup_revolutions,
       sample_revolutions, seed, collision_time, dt_fraction, restitution, friction, wall_friction,
-      density, packing, polydispersity, settle_time, threads, name, grid_cell, frame_interval;
+      density, packing, polydispersity, settle_time, threads, name, grid_cell, frame_interval,
+      fidelity;
   std::optional<bool> final_particles, mean_fields;
 };
 

@@ -49,8 +49,12 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--warmup-revolutions", "NUMBER", f.warmup_revolutions, "[0, 1000]; default 1");
   AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions, "(0, 1000]; default 1");
   AddText(submit, "--seed", "UINT", f.seed, "random seed, unsigned integer; default 1");
-  AddText(submit, "--collision-time", "TIME", f.collision_time, "binary collision time, [10us, 10ms]; default 1e-4s");
-  AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction, "collision time / time step, [1, 1000]; default 50");
+  AddText(submit, "--collision-time", "TIME", f.collision_time, "binary collision time, [10us, 10ms] and at most the scene's stable limit; default from --fidelity (reference: 1e-4s)");
+  AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction,
+          "collision time / time step, [10, 1000]; default from --fidelity (reference: 50)");
+  AddText(submit, "--fidelity", "NAME", f.fidelity,
+          "reference (tc 1e-4 s, tc/50), balanced (3e-4 s, tc/25) or fast (1e-3 s, tc/20); "
+          "--collision-time and --dt-fraction override it; default reference");
   AddText(submit, "--restitution", "NUMBER", f.restitution, "normal restitution, (0, 1]; default 0.87");
   AddText(submit, "--friction", "NUMBER", f.friction, "particle-particle friction, [0, 2]; default 0.7");
   AddText(submit, "--wall-friction", "NUMBER", f.wall_friction, "particle-wall friction, [0, 2]; default = friction");
@@ -58,7 +62,7 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--packing", "NUMBER", f.packing, "settled bulk packing fraction, [0.3, 0.74]; default 0.6");
   AddText(submit, "--polydispersity", "NUMBER", f.polydispersity, "relative half width of sizes, [0, 0.2]; default 0.05");
   AddText(submit, "--settle-time", "TIME", f.settle_time, "longest settling, [10ms, 10s]; default 1s");
-  AddText(submit, "--threads", "UINT", f.threads, "worker threads for the job, 0 = all; default 0");
+  AddText(submit, "--threads", "UINT", f.threads, "threads for the job, at most its share of the server's cores; 0 = the share; default 0");
   AddText(submit, "--name", "TEXT", f.name, "free label shown by list, at most 200 characters");
   AddText(submit, "--grid-cell", "LENGTH", f.grid_cell, "mean-field cell edge, [0.5 d, 2cm]; default 2 d");
   AddText(submit, "--frame-interval", "TIME", f.frame_interval, "between streamed frames, [10ms, 100s]; default 0.25s");

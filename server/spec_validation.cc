@@ -202,7 +202,10 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
                       {0.01, 10.0, false, false, "s"});
   const double threads = spec.has_threads() ? spec.threads() : 0;
   v.Check("threads", threads, {0, 256});
-  c.threads = threads == 0 ? limits.hardware_threads : static_cast<int>(threads);
+  // Never more than the job's share of the cores: the engine's threads meet at barriers every step,
+  // and a thread that has to wait for a core stalls all the others (measured 20x slower).
+  c.threads = threads == 0 ? limits.hardware_threads
+                           : std::min(static_cast<int>(threads), std::max(1, limits.hardware_threads));
 
   const v1::OutputSpec& o = spec.outputs();
   c.outputs.final_particles = o.has_final_particles() ? o.final_particles() : true;

@@ -70,6 +70,19 @@ TEST(BuildSpec, RequiredFlagsWithoutSpecFile) {
             "given)");
 }
 
+TEST(BuildSpec, FidelityByName) {
+  SpecFlags f;
+  f.fill = "0.3";
+  f.rpm = "15";
+  f.d = "4mm";
+  f.fidelity = "fast";
+  EXPECT_EQ(BuildSpec(f).fidelity(), dem::v1::FIDELITY_FAST);
+  f.fidelity = "balanced";
+  EXPECT_EQ(BuildSpec(f).fidelity(), dem::v1::FIDELITY_BALANCED);
+  f.fidelity = "quick";
+  EXPECT_EQ(UsageErrorOf(f), "--fidelity quick: expected reference, balanced or fast");
+}
+
 TEST(BuildSpec, BadUnitNamesTheFlag) {
   SpecFlags f;
   f.fill = "0.3";

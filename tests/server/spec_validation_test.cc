@@ -151,6 +151,9 @@ TEST(SpecValidation, ThreadsZeroMeansTheServersShare) {
   v1::JobSpec s = Good();
   s.set_threads(1);
   EXPECT_EQ(SpecToConfig(s, limits)->threads, 1);
+  // More than the share would oversubscribe the cores: capped at the share.
+  s.set_threads(8);
+  EXPECT_EQ(SpecToConfig(s, limits)->threads, 3);
 }
 
 TEST(SpecValidation, EffectiveSpecRecordsEveryDefault) {
