@@ -1,8 +1,12 @@
 // Numerical fidelity of a job: the collision time tc (the contact stiffness; steps per simulated
 // second scale as 1/tc) and the steps per collision, dt_fraction = tc / dt. Together they set the
 // cost of a job and its accuracy. This file holds
-//  - the presets the service offers (`fidelity` in the JobSpec), points of the error-versus-cost
-//    front measured by bench/fidelity_sweep.py (bench/RESULTS.md);
+//  - the presets the service offers (`fidelity` in the JobSpec). Balanced and fast are provisional:
+//    inside the stability region measured by bench/stability_sweep.py, their steps rebound with
+//    e = 0.879 (tc/25) and 0.882 (tc/20) for 0.87 (ContactLawTest); bench/fidelity_sweep.py
+//    measures their error
+//    against the reference in units of the noise floor, and its full run is what should move them
+//    (bench/RESULTS.md says how far it got);
 //  - the stability region, checked when a job is submitted: a setting outside it is refused with
 //    the nearest setting inside, rather than queued to fail (or worse, to finish with wrong numbers).
 //

@@ -130,45 +130,35 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
     }
   }
 
+  // Pairs touching now: counted for the thread split (work_), and with history they get their
+  // flag and, if they were listed before, their spring.
   std::vector<uint32_t> touch_count(n, 0);
-  if (!keep_history_) {
-#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
-    for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
-      const size_t i = static_cast<size_t>(ii);
-      for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
-        const uint32_t j = j_[s];
-        const double touch = p.radius[i] + p.radius[j];
-        touch_count[i] += (p.x[j] - p.x[i]).squaredNorm() < touch * touch;
-      }
-    }
-  }
   if (keep_history_) {
     zeta_.assign(j_.size(), Vec3::Zero());
     touching_.assign(j_.size(), 0);
-    const bool have_old = !old_j.empty();
-    {
-      const bool same_index = previous_index.empty();
+  }
+  const bool have_old = keep_history_ && !old_j.empty();
+  const bool same_index = previous_index.empty();
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
-      for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
-        const uint32_t i = static_cast<uint32_t>(ii);
-        for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
-          const uint32_t j = j_[s];
-          const double touch = p.radius[i] + p.radius[j];
-          // Only touching pairs carry a history: a pair apart now gets a fresh spring at its next
-          // contact, whatever it held before.
-          if ((p.x[j] - p.x[i]).squaredNorm() >= touch * touch) continue;
-          touching_[s] = 1;
-          ++touch_count[i];
-          if (!have_old) continue;
-          const uint32_t oi = same_index ? i : previous_index[i];
-          const uint32_t oj = same_index ? j : previous_index[j];
-          // The history is the displacement of the lower index relative to the higher one.
-          if (oi < oj) {
-            if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oi, oj)) zeta_[s] = *h;
-          } else {
-            if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oj, oi)) zeta_[s] = -*h;
-          }
-        }
+  for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
+    const uint32_t i = static_cast<uint32_t>(ii);
+    for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
+      const uint32_t j = j_[s];
+      const double touch = p.radius[i] + p.radius[j];
+      // Only touching pairs carry a history: a pair apart now gets a fresh spring at its next
+      // contact, whatever it held before.
+      if ((p.x[j] - p.x[i]).squaredNorm() >= touch * touch) continue;
+      ++touch_count[i];
+      if (!keep_history_) continue;
+      touching_[s] = 1;
+      if (!have_old) continue;
+      const uint32_t oi = same_index ? i : previous_index[i];
+      const uint32_t oj = same_index ? j : previous_index[j];
+      // The history is the displacement of the lower index relative to the higher one.
+      if (oi < oj) {
+        if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oi, oj)) zeta_[s] = *h;
+      } else {
+        if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oj, oi)) zeta_[s] = -*h;
       }
     }
   }

@@ -99,6 +99,14 @@ TEST(ContactLawTest, CoarseStepMissesRestitution) {
               coarse.restitution, coarse.duration, fine.restitution, fine.duration);
   EXPECT_GT(coarse.restitution, 1.0);
   EXPECT_LT(std::abs(fine.restitution - kE), 0.05 * kE);
+  // The steps of the balanced (tc/25) and fast (tc/20) presets (core/fidelity.cc): e = 0.879 and
+  // 0.882, within 1.5%.
+  for (double steps : {25.0, 20.0}) {
+    const Collision c = HeadOnPair(0.004, 0.004, steps);
+    std::printf("tc/%.0f: e = %.4f, duration = %.4f tc\n", steps, c.restitution, c.duration / kTc);
+    EXPECT_LT(std::abs(c.restitution - kE), 0.015 * kE) << "tc/" << steps;
+    EXPECT_NEAR(c.duration, kTc, 0.05 * kTc) << "tc/" << steps;
+  }
 }
 
 TEST(ContactLawTest, HeadOnSmoothWall) {

@@ -112,6 +112,12 @@ void AddObservables(RunOutput& out) {
   o.recirculation.particles = 99;
 }
 
+// Writes `out` as the result of `spec` (validated with the default limits); false if either fails.
+bool WriteFor(const std::string& path, const v1::JobSpec& spec, const RunOutput& out) {
+  auto config = SpecToConfig(spec, ServerLimits{});
+  return config.ok() && WriteResultFile(path, EffectiveSpec(*config, spec), *config, out).ok();
+}
+
 TEST(ResultWriter, WritesTheDocumentedLayout) {
   testing::TempDir dir;
   const std::string path = dir / "r.h5";
@@ -153,11 +159,9 @@ TEST(ResultWriter, WritesTheObservables) {
   testing::TempDir dir;
   const std::string path = dir / "r.h5";
   v1::JobSpec spec = testing::TinySpec();
-  auto config = SpecToConfig(spec, ServerLimits{});
-  ASSERT_TRUE(config.ok());
   RunOutput out = SyntheticOutput(5);
   AddObservables(out);
-  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, out).ok());
+  ASSERT_TRUE(WriteFor(path, spec, out));
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
   // The choices in /spec, repeated fields as 1-D attributes.
@@ -252,11 +256,9 @@ TEST(ResultWriter, WritesTheBand) {
   testing::TempDir dir;
   const std::string path = dir / "r.h5";
   v1::JobSpec spec = testing::TinySpec();
-  auto config = SpecToConfig(spec, ServerLimits{});
-  ASSERT_TRUE(config.ok());
   RunOutput out = SyntheticOutput(5);
   AddBand(out);
-  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, out).ok());
+  ASSERT_TRUE(WriteFor(path, spec, out));
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
   EXPECT_EQ(testing::ReadIntAttr(f, "spec", "outputs.band"), 1);
