@@ -3,17 +3,14 @@
 // inner loop. The loop itself knows nothing of the law beyond its inputs: the pair geometry, reduced
 // mass, relative velocity at the contact point and the stored history.
 //
-// Threads without atomics, deterministic, and balanced while they run: the rows are cut into a
-// fixed number of chunks (kChunks, by estimated work, see BalancedShare) that the threads take in
-// any order (dynamic schedule), because the cores of a shared machine do not run at equal speed
-// from one step to the next and a fixed split leaves the faster one waiting at the barrier. A chunk
-// writes the forces of its own rows straight into Particles::f; a reaction on a particle j beyond
-// the chunk (only higher indices occur: the list is a half list with j > i) is appended to the
-// chunk's record list for the chunk that owns j. After a barrier, each chunk adds the records aimed
-// at it, source chunks in increasing order, each in the order it was written. Every force is
-// therefore summed in an order fixed by the chunks alone: the same arrays whatever the number of
-// threads and whichever thread took which chunk. Records stay few because the rows are sorted by
-// cell (core/neighbor_list.h): a particle's neighbours sit in its own or the next chunk.
+// Threads without atomics, deterministic: thread t owns the contiguous rows [i0, i1) (a fixed split
+// balanced by estimated work, see BalancedShare)
+// and writes forces of particles in its own range straight into Particles::f; a reaction on a particle
+// j >= i1 (only higher indices occur: the list is a half list with j > i) goes to the thread's private
+// buffer. After a barrier, each thread adds into its own range the buffers of the lower threads in
+// thread order, and clears what it read. The sums therefore have a fixed order for a given thread
+// count, and each buffer is touched only over the range its thread actually reached, which is short
+// when the particles are sorted by cell (core/neighbor_list.h).
 #pragma once
 
 #include <algorithm>
@@ -69,14 +66,12 @@ struct LinearSpringDashpot {
 
 class PairForceCompute {
  public:
-  // Chunks of rows per call; fixed, so that the summation order does not depend on the threads.
-  static constexpr int kChunks = 32;
-
   // Sets p.f and p.torque to the pair forces (the previous values are discarded) and returns the
   // largest overlap / (r_i + r_j) among touching pairs. Then, still inside the parallel region and
-  // once the pair forces of a chunk's rows are complete, calls `rows_done(begin, end, &max_ratio)`
-  // on those rows [begin, end): the caller adds there what only touches those particles (wall
-  // contacts, the closing half kick) while they are in cache, without another fork and join.
+  // once the pair forces of its rows are complete, each thread calls
+  // `rows_done(begin, end, &max_ratio)` on its own rows [begin, end): the caller adds there what
+  // only touches those particles (wall contacts, the closing half kick) while they are in cache,
+  // without another fork and join.
   template <class Evaluator, class RowsDone>
   double Compute(const Evaluator& eval, NeighborList& list, Particles& p, int threads,
                  RowsDone&& rows_done);
@@ -86,37 +81,27 @@ class PairForceCompute {
   }
 
  private:
-  // A reaction on a particle of a later chunk: force and torque to add to particle j.
-  struct Record {
-    uint32_t j;
-    double f[3];
-    double t[3];
+  struct Buffer {
+    std::vector<Vec3> f, torque;
+    size_t hi = 0;               // one past the highest index written
+    std::vector<uint32_t> hits;  // list entries of the current row that touch
   };
-  // records_[source * kChunks + target], reused between calls.
-  std::vector<std::vector<Record>> records_;
-  std::vector<std::vector<uint32_t>> hits_;  // per thread: touching entries of the current row
+  std::vector<Buffer> buffers_;
 };
 
 template <class Evaluator, class RowsDone>
 double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Particles& p,
                                  int threads, RowsDone&& rows_done) {
   constexpr bool kRot = Evaluator::kTangential;
-  constexpr int C = kChunks;
   const size_t n = p.size();
-  if (records_.size() != static_cast<size_t>(C * C)) records_.assign(C * C, {});
-  if (hits_.size() < static_cast<size_t>(threads)) hits_.resize(threads);
-  size_t bounds[C + 1];
-  for (int c = 0; c < C; ++c) {
-    size_t unused;
-    BalancedShare(list.work_, n, c, C, &bounds[c], &unused);
+  // Private buffers (threads > 1 only), kept zero between calls: the reduction clears what it reads.
+  if (buffers_.size() != static_cast<size_t>(threads)) buffers_.assign(threads, Buffer());
+  if (threads > 1) {
+    for (Buffer& b : buffers_) {
+      if (b.f.size() != n) b.f.assign(n, Vec3::Zero());
+      if (kRot && b.torque.size() != n) b.torque.assign(n, Vec3::Zero());
+    }
   }
-  bounds[C] = n;
-  // Chunk owning particle j: bounds are increasing, so a short search from the current chunk.
-  auto chunk_of = [&](size_t j, int from) {
-    int c = from;
-    while (j >= bounds[c + 1]) ++c;
-    return c;
-  };
   const uint32_t* start = list.start_.data();
   const uint32_t* cols = list.j_.data();
   Vec3* zeta = kRot ? list.zeta_.data() : nullptr;
@@ -131,133 +116,119 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
 
 #pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_ratio)
   {
-    std::vector<uint32_t>& hit_buf = hits_[omp_get_thread_num()];
-    if (hit_buf.size() < scratch) hit_buf.resize(scratch);
-    uint32_t* hits = hit_buf.data();
-#pragma omp for schedule(dynamic, 1)
-    for (int c = 0; c < C; ++c) {
-      const size_t i0 = bounds[c], i1 = bounds[c + 1];
-      std::vector<Record>* out = &records_[static_cast<size_t>(c) * C];
-      for (int u = c + 1; u < C; ++u) out[u].clear();
-      for (size_t i = i0; i < i1; ++i) {
-        p.f[i].setZero();
-        if (kRot) p.torque[i].setZero();
-      }
-      for (size_t i = i0; i < i1; ++i) {
-        const double xi0 = xs[3 * i], xi1 = xs[3 * i + 1], xi2 = xs[3 * i + 2];
-        const double ri = rad[i];
-        // Pass 1 over the row: which listed pairs touch. Most listed pairs are apart (about four
-        // in five in a tumbler bed), so this test is written without branches: it neither
-        // mispredicts nor reads the histories. A pair whose flag drops from 1 to 0 has just
-        // separated and its spring is cleared, so that its next contact starts afresh.
-        uint32_t nh = 0;
-        const uint32_t s_end = start[i + 1];
-        for (uint32_t s = start[i]; s < s_end; ++s) {
-          const size_t j = cols[s];
-          const double* xj = xs + 3 * j;
-          const double d0 = xi0 - xj[0], d1 = xi1 - xj[1], d2 = xi2 - xj[2];
-          const double rs = ri + rad[j];
-          const uint32_t hit = d0 * d0 + d1 * d1 + d2 * d2 < rs * rs;
-          hits[nh] = s;
-          nh += hit;
-          if (kRot) {
-            const uint8_t was = touching[s];
-            touching[s] = static_cast<uint8_t>(hit);
-            if (was > hit) zeta[s].setZero();
-          }
-        }
-        if (nh == 0) continue;
-        // Pass 2: the contact law on the touching pairs only, in plain doubles (ContactKernel).
-        const double vi0 = vs[3 * i], vi1 = vs[3 * i + 1], vi2 = vs[3 * i + 2];
-        const double mi = mass[i];
-        double wi0 = 0.0, wi1 = 0.0, wi2 = 0.0;
+    const int t = omp_get_thread_num();
+    const int nt = omp_get_num_threads();
+    size_t i0, i1;
+    BalancedShare(list.work_, n, t, nt, &i0, &i1);
+    Buffer& buf = buffers_[t];
+    if (buf.hits.size() < scratch) buf.hits.resize(scratch);
+    uint32_t* hits = buf.hits.data();
+    for (size_t i = i0; i < i1; ++i) {
+      p.f[i].setZero();
+      if (kRot) p.torque[i].setZero();
+    }
+    size_t hi = i1;
+    for (size_t i = i0; i < i1; ++i) {
+      const double xi0 = xs[3 * i], xi1 = xs[3 * i + 1], xi2 = xs[3 * i + 2];
+      const double ri = rad[i];
+      // Pass 1 over the row: which listed pairs touch. Most listed pairs are apart (about four in
+      // five in a tumbler bed), so this test is written without branches: it neither mispredicts
+      // nor reads the histories. A pair whose flag drops from 1 to 0 has just separated and its
+      // spring is cleared, so that its next contact starts afresh.
+      uint32_t nh = 0;
+      const uint32_t s_end = start[i + 1];
+      for (uint32_t s = start[i]; s < s_end; ++s) {
+        const size_t j = cols[s];
+        const double* xj = xs + 3 * j;
+        const double d0 = xi0 - xj[0], d1 = xi1 - xj[1], d2 = xi2 - xj[2];
+        const double rs = ri + rad[j];
+        const uint32_t hit = d0 * d0 + d1 * d1 + d2 * d2 < rs * rs;
+        hits[nh] = s;
+        nh += hit;
         if (kRot) {
-          wi0 = ri * ws[3 * i];
-          wi1 = ri * ws[3 * i + 1];
-          wi2 = ri * ws[3 * i + 2];
-        }
-        double fi0 = 0.0, fi1 = 0.0, fi2 = 0.0, ti0 = 0.0, ti1 = 0.0, ti2 = 0.0;
-        int target = c;  // chunk of the last j: rows are sorted, so the search rarely moves
-        for (uint32_t k = 0; k < nh; ++k) {
-          const uint32_t s = hits[k];
-          const size_t j = cols[s];
-          const double* xj = xs + 3 * j;
-          const double d0 = xi0 - xj[0], d1 = xi1 - xj[1], d2 = xi2 - xj[2];
-          const double rj = rad[j], mj = mass[j];
-          const double dist = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-          // One division for both 1 / dist and m_eff = mi mj / (mi + mj).
-          const double msum = mi + mj;
-          const double q = 1.0 / (dist * msum);
-          const double inv_dist = q * msum;
-          const double m_eff = mi * mj * dist * q;
-          const double nv[3] = {d0 * inv_dist, d1 * inv_dist, d2 * inv_dist};
-          const double rsum = ri + rj;
-          const double delta = rsum - dist;
-          const double* vj = vs + 3 * j;
-          double v[3] = {vi0 - vj[0], vi1 - vj[1], vi2 - vj[2]};
-          if (kRot) {  // v -= (ri wi + rj wj) x n
-            const double* wj = ws + 3 * j;
-            const double a0 = wi0 + rj * wj[0], a1 = wi1 + rj * wj[1], a2 = wi2 + rj * wj[2];
-            v[0] -= a1 * nv[2] - a2 * nv[1];
-            v[1] -= a2 * nv[0] - a0 * nv[2];
-            v[2] -= a0 * nv[1] - a1 * nv[0];
-          }
-          double f[3], ft[3];
-          eval(nv, delta, m_eff, v, kRot ? zeta[s].data() : nullptr, f, ft);
-          fi0 += f[0];
-          fi1 += f[1];
-          fi2 += f[2];
-          // Torques ri (-n x ft) on i and rj (-n x ft) on j.
-          double q0 = 0.0, q1 = 0.0, q2 = 0.0;
-          if (kRot) {
-            q0 = ft[1] * nv[2] - ft[2] * nv[1];
-            q1 = ft[2] * nv[0] - ft[0] * nv[2];
-            q2 = ft[0] * nv[1] - ft[1] * nv[0];
-            ti0 += ri * q0;
-            ti1 += ri * q1;
-            ti2 += ri * q2;
-          }
-          if (j < i1) {
-            double* fj = p.f[j].data();
-            fj[0] -= f[0];
-            fj[1] -= f[1];
-            fj[2] -= f[2];
-            if (kRot) {
-              double* tj = p.torque[j].data();
-              tj[0] += rj * q0;
-              tj[1] += rj * q1;
-              tj[2] += rj * q2;
-            }
-          } else {
-            target = chunk_of(j, target);
-            out[target].push_back(
-                Record{static_cast<uint32_t>(j), {-f[0], -f[1], -f[2]}, {rj * q0, rj * q1, rj * q2}});
-          }
-          if (delta > max_ratio * rsum) max_ratio = delta / rsum;  // rarely true: no division
-        }
-        p.f[i] += Vec3(fi0, fi1, fi2);
-        if (kRot) p.torque[i] += Vec3(ti0, ti1, ti2);
-      }
-    }
-    // (implicit barrier) Reactions from earlier chunks, in chunk order, then the caller's rows.
-#pragma omp for schedule(dynamic, 1)
-    for (int c = 0; c < C; ++c) {
-      for (int u = 0; u < c; ++u) {
-        for (const Record& r : records_[static_cast<size_t>(u) * C + c]) {
-          double* fj = p.f[r.j].data();
-          fj[0] += r.f[0];
-          fj[1] += r.f[1];
-          fj[2] += r.f[2];
-          if (kRot) {
-            double* tj = p.torque[r.j].data();
-            tj[0] += r.t[0];
-            tj[1] += r.t[1];
-            tj[2] += r.t[2];
-          }
+          const uint8_t was = touching[s];
+          touching[s] = static_cast<uint8_t>(hit);
+          if (was > hit) zeta[s].setZero();
         }
       }
-      rows_done(bounds[c], bounds[c + 1], &max_ratio);
+      if (nh == 0) continue;
+      // Pass 2: the contact law on the touching pairs only, in plain doubles (see ContactKernel).
+      const double vi0 = vs[3 * i], vi1 = vs[3 * i + 1], vi2 = vs[3 * i + 2];
+      const double mi = mass[i];
+      double wi0 = 0.0, wi1 = 0.0, wi2 = 0.0;
+      if (kRot) {
+        wi0 = ri * ws[3 * i];
+        wi1 = ri * ws[3 * i + 1];
+        wi2 = ri * ws[3 * i + 2];
+      }
+      double fi0 = 0.0, fi1 = 0.0, fi2 = 0.0, ti0 = 0.0, ti1 = 0.0, ti2 = 0.0;
+      for (uint32_t k = 0; k < nh; ++k) {
+        const uint32_t s = hits[k];
+        const size_t j = cols[s];
+        const double* xj = xs + 3 * j;
+        const double d0 = xi0 - xj[0], d1 = xi1 - xj[1], d2 = xi2 - xj[2];
+        const double rj = rad[j], mj = mass[j];
+        const double dist = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+        // One division for both 1 / dist and m_eff = mi mj / (mi + mj).
+        const double msum = mi + mj;
+        const double q = 1.0 / (dist * msum);
+        const double inv_dist = q * msum;
+        const double m_eff = mi * mj * dist * q;
+        const double nv[3] = {d0 * inv_dist, d1 * inv_dist, d2 * inv_dist};
+        const double rsum = ri + rj;
+        const double delta = rsum - dist;
+        const double* vj = vs + 3 * j;
+        double v[3] = {vi0 - vj[0], vi1 - vj[1], vi2 - vj[2]};
+        if (kRot) {  // v -= (ri wi + rj wj) x n
+          const double* wj = ws + 3 * j;
+          const double a0 = wi0 + rj * wj[0], a1 = wi1 + rj * wj[1], a2 = wi2 + rj * wj[2];
+          v[0] -= a1 * nv[2] - a2 * nv[1];
+          v[1] -= a2 * nv[0] - a0 * nv[2];
+          v[2] -= a0 * nv[1] - a1 * nv[0];
+        }
+        double f[3], ft[3];
+        eval(nv, delta, m_eff, v, kRot ? zeta[s].data() : nullptr, f, ft);
+        fi0 += f[0];
+        fi1 += f[1];
+        fi2 += f[2];
+        const bool own = j < i1;
+        if (!own) hi = std::max(hi, j + 1);
+        double* fj = (own ? p.f[j] : buf.f[j]).data();
+        fj[0] -= f[0];
+        fj[1] -= f[1];
+        fj[2] -= f[2];
+        if (kRot) {  // torques ri (-n x ft) on i and rj (-n x ft) on j
+          const double q0 = ft[1] * nv[2] - ft[2] * nv[1], q1 = ft[2] * nv[0] - ft[0] * nv[2],
+                       q2 = ft[0] * nv[1] - ft[1] * nv[0];
+          ti0 += ri * q0;
+          ti1 += ri * q1;
+          ti2 += ri * q2;
+          double* tj = (own ? p.torque[j] : buf.torque[j]).data();
+          tj[0] += rj * q0;
+          tj[1] += rj * q1;
+          tj[2] += rj * q2;
+        }
+        if (delta > max_ratio * rsum) max_ratio = delta / rsum;  // rarely true: no division
+      }
+      p.f[i] += Vec3(fi0, fi1, fi2);
+      if (kRot) p.torque[i] += Vec3(ti0, ti1, ti2);
     }
+    buf.hi = hi;
+#pragma omp barrier
+    // Lower threads' reactions on my range, in thread order.
+    for (int u = 0; u < t; ++u) {
+      Buffer& b = buffers_[u];
+      const size_t end = std::min(i1, b.hi);
+      for (size_t k = i0; k < end; ++k) {
+        p.f[k] += b.f[k];
+        b.f[k].setZero();
+        if (kRot) {
+          p.torque[k] += b.torque[k];
+          b.torque[k].setZero();
+        }
+      }
+    }
+    rows_done(i0, i1, &max_ratio);
   }
   return max_ratio;
 }
