@@ -5,7 +5,8 @@
 # SPEC's (R = 0.07 m, fill 0.3, 15 rpm); the count is set by d. Each row is one dem_step_bench
 # process (bench/step_bench.cc: settled bed, cached per d, then rotating at dt = tc/50).
 #
-# Usage: bench/scaling.sh [WORK_DIR]   (env: DS = diameters in m, THREADS = "1 2")
+# Usage: bench/scaling.sh [WORK_DIR]   (env: DS = diameters in m, THREADS = "1 2",
+#        BUDGET = timed particle-steps per row, default 4e8)
 # Settling the 1 mm bed (490,000 particles) takes about 6 minutes on 2 cores the first time.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -19,12 +20,12 @@ out=$work/scaling.jsonl
 : > "$out"
 echo "CPU: $(lscpu | sed -n 's/^Model name: *//p' | head -1); $(nproc) cores; $(date -u +%F); commit $(git -C "$root" rev-parse --short HEAD)"
 for d in $ds; do
-  # Enough timed steps for about 4e8 particle-steps, between 300 and 20,000.
+  # Enough timed steps for about BUDGET particle-steps, between 300 and 20,000.
   n=$(/usr/bin/python3 -c "print(round(0.3*4/3*3.14159265*0.07**3*0.6/(3.14159265/6*$d**3*1.0025)))")
-  steps=$(/usr/bin/python3 -c "print(max(300, min(20000, int(4e8 / $n))))")
+  steps=$(/usr/bin/python3 -c "print(max(300, min(20000, int(${BUDGET:-4e8} / $n))))")
   for rough in 0 $(/usr/bin/python3 -c "print($d / 2)"); do
     for t in $threads; do
-      "$bin" --d "$d" --roughness "$rough" --threads "$t" --steps "$steps" --warm-steps 300 \
+      "$bin" --d "$d" --roughness "$rough" --threads "$t" --steps "$steps" --warm-steps 200 \
         --cache "$work" 2>>"$work/settle.log" | tee -a "$out"
     done
   done
