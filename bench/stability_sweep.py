@@ -50,11 +50,11 @@ def run_job(demd, work, name, spec, unchecked):
         with h5py.File(out) as h:
             s = h["summary"].attrs
             r["max_overlap_ratio"] = float(s["max_overlap_ratio"])
-            r["kinetic_energy_j"] = float(s["kinetic_energy_j"])
+            r["kinetic_energy_j"] = float(s["kinetic_energy_J"])
             r["particles"] = int(s["particle_count"])
             r["wall_particles"] = int(s["wall_particle_count"])
-            r["finite"] = all(math.isfinite(float(v)) for v in s.values()
-                              if isinstance(v, (float, int)) or getattr(v, "shape", None) == ())
+            # Observables not asked for are NaN by design (docs/hdf5_layout.md): check the run's own.
+            r["finite"] = all(math.isfinite(r[k]) for k in ("max_overlap_ratio", "kinetic_energy_j"))
         os.remove(out)
     return r
 
@@ -120,11 +120,13 @@ def main():
         jobs += [(n, s, True) for n, s in limit_specs()]
     if a.part in ("ends", "all"):
         jobs += [(n, s, False) for n, s in end_specs()]
-    with cf.ThreadPoolExecutor(2) as pool:
-        rows = list(pool.map(lambda j: run_job(a.demd, a.work, *j), jobs))
-    with open(os.path.join(a.work, "stability.jsonl"), "w") as f:
-        for r in rows:
+    rows = []
+    with cf.ThreadPoolExecutor(2) as pool, open(os.path.join(a.work, "stability.jsonl"), "w") as f:
+        # Each row is written as it finishes, so that a sweep cut short keeps what it measured.
+        for r in pool.map(lambda j: run_job(a.demd, a.work, *j), jobs):
+            rows.append(r)
             f.write(json.dumps(r) + "\n")
+            f.flush()
     lim = [r for r in rows if not r["name"].startswith("end_")]
     if lim:
         table(lim, "Stability limits (demd run --unchecked-fidelity)")
