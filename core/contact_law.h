@@ -112,18 +112,4 @@ inline void ContactKernel(const ContactParams& p, const double n[3], double delt
   }
 }
 
-// The same law on Eigen vectors, for the wall loops and tests.
-template <bool kFriction>
-inline Eigen::Vector3d ContactForce(const ContactParams& p, const Eigen::Vector3d& n, double delta,
-                                    double m_eff, const Eigen::Vector3d& v_rel, double dt,
-                                    Eigen::Vector3d* zeta, Eigen::Vector3d* f_tangential) {
-  Eigen::Vector3d f;
-  double ft[3] = {0.0, 0.0, 0.0};
-  double z_unused[3] = {0.0, 0.0, 0.0};
-  ContactKernel<kFriction>(p, n.data(), delta, m_eff, v_rel.data(), dt,
-                           kFriction ? zeta->data() : z_unused, f.data(), ft);
-  if constexpr (kFriction) *f_tangential = Eigen::Vector3d(ft[0], ft[1], ft[2]);
-  return f;
-}
-
 }  // namespace dem

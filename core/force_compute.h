@@ -25,12 +25,6 @@
 
 namespace dem {
 
-// [begin, end) of thread t's static share of n items.
-inline void StaticShare(size_t n, int t, int nt, size_t* begin, size_t* end) {
-  *begin = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
-  *end = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
-}
-
 // [begin, end) of thread t's share of the rows, balanced by estimated work (`work` is the prefix sum
 // of per-row costs, NeighborList::work_) rather than by row count: the dense, immobile bottom of the
 // bed has several times more touching pairs per row than the loose flowing layer, and the rows are

@@ -62,19 +62,8 @@ class VelocityVerlet {
     return max_d2;
   }
 
-  // Second half kick with the forces at the new positions.
-  template <bool kRotation>
-  void Kick(Particles& p, int threads) const {
-#pragma omp parallel num_threads(threads) if (threads > 1)
-    {
-      size_t b, e;
-      StaticShare(p.size(), omp_get_thread_num(), omp_get_num_threads(), &b, &e);
-      KickRange<kRotation>(p, b, e);
-    }
-  }
-
-  // The same on particles [begin, end), for a caller that owns them (World fuses it into the force
-  // loop's parallel region).
+  // Second half kick with the forces at the new positions, on particles [begin, end): World runs
+  // it inside the force loop's parallel region, each thread on its own rows.
   template <bool kRotation>
   void KickRange(Particles& p, size_t begin, size_t end) const {
     const double h = 0.5 * dt_;

@@ -15,7 +15,6 @@
 
 #include "core/particles.h"
 #include "core/rough_wall.h"
-#include "core/contact_law.h"
 #include "core/walls.h"
 
 namespace dem {
@@ -70,8 +69,7 @@ template <bool kFriction>
 void RoughWallContacts::AddForces(const ContactParams& params, double dt, double omega,
                                   double theta, size_t begin, size_t end, Particles& p,
                                   double* max_overlap_ratio) {
-  // In components, like the pair loop (core/force_compute.h): a near-wall particle has a dozen
-  // candidate wall spheres, of which one to three touch.
+  // A near-wall particle has a dozen candidate wall spheres, of which one to three touch.
   const double c = std::cos(theta), s = std::sin(theta);
   const double rw = 0.5 * wall_->diameter();
   const Vec3* centres = wall_->centres().data();
@@ -98,32 +96,10 @@ void RoughWallContacts::AddForces(const ContactParams& params, double dt, double
       const double dist = std::sqrt(dd);
       const double inv = 1.0 / dist;
       const double n[3] = {d0 * inv, d1 * inv, d2 * inv};
-      const double delta = touch - dist;
-      // Velocity of i relative to the wall at the contact point: v_i + w_i x (-r_i n) minus the
-      // wall's Omega x (c_w + r_w n), Omega = (omega, 0, 0).
-      const double px1 = cw1 + rw * n[1], px2 = cw2 + rw * n[2];
-      const double* vi = p.v[i].data();
-      double v[3] = {vi[0], vi[1] + omega * px2, vi[2] - omega * px1};
-      const double* wi = p.w[i].data();
-      if constexpr (kFriction) {  // v -= r_i (w_i x n)
-        v[0] -= ri * (wi[1] * n[2] - wi[2] * n[1]);
-        v[1] -= ri * (wi[2] * n[0] - wi[0] * n[2]);
-        v[2] -= ri * (wi[0] * n[1] - wi[1] * n[0]);
-      }
-      double f[3], ft[3];
-      ContactKernel<kFriction>(params, n, delta, p.mass[i], v, dt,
-                               kFriction ? zeta_[e].data() : nullptr, f, ft);
-      double* fi = p.f[i].data();
-      fi[0] += f[0];
-      fi[1] += f[1];
-      fi[2] += f[2];
-      if constexpr (kFriction) {  // torque -r_i n x ft
-        double* ti = p.torque[i].data();
-        ti[0] -= ri * (n[1] * ft[2] - n[2] * ft[1]);
-        ti[1] -= ri * (n[2] * ft[0] - n[0] * ft[2]);
-        ti[2] -= ri * (n[0] * ft[1] - n[1] * ft[0]);
-      }
-      if (delta > max_ratio * touch) max_ratio = delta / touch;
+      // The wall's velocity Omega x (c_w + r_w n) at the contact point, Omega = (omega, 0, 0).
+      const double wall_velocity[3] = {0.0, -omega * (cw2 + rw * n[2]), omega * (cw1 + rw * n[1])};
+      ApplyWallContact<kFriction>(params, dt, n, touch - dist, wall_velocity, touch, i, p,
+                                  kFriction ? &zeta_[e] : nullptr, &max_ratio);
     }
   }
   *max_overlap_ratio = max_ratio;

@@ -21,19 +21,35 @@ namespace dem {
 
 // Applies one wall contact to particle i: n points from the wall into the particle, delta > 0,
 // wall_velocity is the wall's velocity at the contact point, `reach` the pair size used for the
-// overlap ratio (the particle diameter for a flat wall, r_i + r_w for a wall sphere).
+// overlap ratio (the particle diameter for a flat wall, r_i + r_w for a wall sphere). In components,
+// like the pair loop: the rough wall calls it for every touching wall sphere.
 template <bool kFriction>
-inline void ApplyWallContact(const ContactParams& params, double dt, const Vec3& n, double delta,
-                             const Vec3& wall_velocity, double reach, size_t i, Particles& p,
+inline void ApplyWallContact(const ContactParams& params, double dt, const double n[3], double delta,
+                             const double wall_velocity[3], double reach, size_t i, Particles& p,
                              Vec3* zeta, double* max_overlap_ratio) {
   const double ri = p.radius[i];
-  Vec3 v_rel = p.v[i] - wall_velocity;
-  if constexpr (kFriction) v_rel -= ri * p.w[i].cross(n);
-  Vec3 ft;
-  const Vec3 f = ContactForce<kFriction>(params, n, delta, p.mass[i], v_rel, dt, zeta, &ft);
-  p.f[i] += f;
-  if constexpr (kFriction) p.torque[i] -= ri * n.cross(ft);
-  *max_overlap_ratio = std::max(*max_overlap_ratio, delta / reach);
+  const double* vi = p.v[i].data();
+  double v[3] = {vi[0] - wall_velocity[0], vi[1] - wall_velocity[1], vi[2] - wall_velocity[2]};
+  if constexpr (kFriction) {  // v -= r_i (w_i x n)
+    const double* wi = p.w[i].data();
+    v[0] -= ri * (wi[1] * n[2] - wi[2] * n[1]);
+    v[1] -= ri * (wi[2] * n[0] - wi[0] * n[2]);
+    v[2] -= ri * (wi[0] * n[1] - wi[1] * n[0]);
+  }
+  double f[3], ft[3];
+  ContactKernel<kFriction>(params, n, delta, p.mass[i], v, dt, kFriction ? zeta->data() : nullptr,
+                           f, ft);
+  double* fi = p.f[i].data();
+  fi[0] += f[0];
+  fi[1] += f[1];
+  fi[2] += f[2];
+  if constexpr (kFriction) {  // torque -r_i n x ft
+    double* ti = p.torque[i].data();
+    ti[0] -= ri * (n[1] * ft[2] - n[2] * ft[1]);
+    ti[1] -= ri * (n[2] * ft[0] - n[0] * ft[2]);
+    ti[2] -= ri * (n[0] * ft[1] - n[1] * ft[0]);
+  }
+  if (delta > *max_overlap_ratio * reach) *max_overlap_ratio = delta / reach;
 }
 
 struct SmoothSphereWall {
@@ -64,9 +80,10 @@ struct SmoothSphereWall {
         continue;
       }
       const Vec3 out = p.x[i] / dist;  // outward; the wall pushes along -out
+      const Vec3 n = -out;
       const Vec3 wall_velocity = omega.cross(radius * out);
-      ApplyWallContact<kFriction>(params, dt, -out, delta, wall_velocity, 2.0 * p.radius[i], i, p,
-                                  &zeta[i], max_overlap_ratio);
+      ApplyWallContact<kFriction>(params, dt, n.data(), delta, wall_velocity.data(),
+                                  2.0 * p.radius[i], i, p, &zeta[i], max_overlap_ratio);
     }
   }
 };
@@ -85,8 +102,9 @@ struct PlaneWall {
         if constexpr (kFriction) zeta[i].setZero();
         continue;
       }
-      ApplyWallContact<kFriction>(params, dt, normal, delta, Vec3::Zero(), 2.0 * p.radius[i], i, p,
-                                  &zeta[i], max_overlap_ratio);
+      constexpr double kFixed[3] = {0.0, 0.0, 0.0};
+      ApplyWallContact<kFriction>(params, dt, normal.data(), delta, kFixed, 2.0 * p.radius[i], i,
+                                  p, &zeta[i], max_overlap_ratio);
     }
   }
 };
