@@ -16,12 +16,13 @@ three, divided by sqrt(3/2) (the spread of a single seed about the true mean). A
 itself therefore scores about 1 floor; two floors is the issue's bar for "as good as reference".
 
 Sweep (seed 1 unless said): dt fraction 25 and 10; collision time 3e-4 and 1e-3 s (dt = tc/50);
-the balanced and fast presets; with --full also grid cells of 2 and 8 mm and a sampling window of
-half the reference's, at reference fidelity.
+the balanced and fast presets; and, at the fast preset (where they decide whether it is good
+enough), grid cells of 2 and 8 mm and sampling windows of half and twice the reference's.
 
 Usage: bench/fidelity_sweep.py [--demd build/server/demd] [--work DIR] [--scenes smooth,rough2]
-       [--sample-rev 0.5] [--warmup-rev 0.25] [--full] [--only-reference] [--only-sweep]
-Runs two single-thread jobs at a time. Results are cached in WORK (a finished run is not redone).
+       [--sample-rev 0.5] [--warmup-rev 0.25] [--only-reference] [--only-sweep]
+       [--engine-commit SHA]
+Runs two single-thread jobs at a time, longest first. Results are cached in WORK (a finished run is not redone).
 Writes WORK/fidelity.md (the table) and WORK/fidelity.png (largest error against wall time).
 """
 import argparse
@@ -54,6 +55,18 @@ def spec_for(scene, args, seed=1, **over):
     s.update(over)
     s["outputs"].update(outputs)
     return s
+
+
+PRESET = {"FIDELITY_BALANCED": (3e-4, 25.0), "FIDELITY_FAST": (1e-3, 20.0)}
+
+
+def cost(spec):
+    """Simulated seconds over dt: proportional to the job's run time, for ordering the queue."""
+    tc, dtf = PRESET.get(spec.get("fidelity"), (1e-4, 50.0))
+    tc = spec.get("collisionTime", tc)
+    dtf = spec.get("dtFraction", dtf)
+    sim = spec["settleTime"] + (spec["warmupRevolutions"] + spec["sampleRevolutions"]) * 60 / spec["rpm"]
+    return sim * dtf / tc
 
 
 def run(demd, work, name, spec):
@@ -195,7 +208,8 @@ def main():
     ap.add_argument("--scenes", default="smooth,rough2")
     ap.add_argument("--sample-rev", type=float, default=0.5)
     ap.add_argument("--warmup-rev", type=float, default=0.25)
-    ap.add_argument("--full", action="store_true")
+    ap.add_argument("--engine-commit", default="",
+                    help="commit of the demd binary, when it is not the checkout's HEAD")
     ap.add_argument("--only-reference", action="store_true")
     ap.add_argument("--only-sweep", action="store_true")
     a = ap.parse_args()
@@ -215,12 +229,16 @@ def main():
             (f"{scene}_balanced", spec_for(scene, a, fidelity="FIDELITY_BALANCED")),
             (f"{scene}_fast", spec_for(scene, a, fidelity="FIDELITY_FAST")),
         ]
-        if a.full:
-            jobs += [
-                (f"{scene}_grid2mm", spec_for(scene, a, outputs={"gridCell": 0.002})),
-                (f"{scene}_grid8mm", spec_for(scene, a, outputs={"gridCell": 0.008})),
-                (f"{scene}_halfwindow", spec_for(scene, a, sampleRevolutions=a.sample_rev / 2)),
-            ]
+        fast = "FIDELITY_FAST"
+        jobs += [
+            (f"{scene}_fast_grid2mm", spec_for(scene, a, fidelity=fast, outputs={"gridCell": 0.002})),
+            (f"{scene}_fast_grid8mm", spec_for(scene, a, fidelity=fast, outputs={"gridCell": 0.008})),
+            (f"{scene}_fast_halfwindow",
+             spec_for(scene, a, fidelity=fast, sampleRevolutions=a.sample_rev / 2)),
+            (f"{scene}_fast_twicewindow",
+             spec_for(scene, a, fidelity=fast, sampleRevolutions=a.sample_rev * 2)),
+        ]
+    jobs.sort(key=lambda j: -cost(j[1]))
     with cf.ThreadPoolExecutor(2) as pool:
         list(pool.map(lambda j: run(a.demd, a.work, *j), jobs))
     rows = []
@@ -230,7 +248,8 @@ def main():
     analyses = {}
     text = [f"CPU: {os.popen('lscpu').read().split('Model name:')[1].splitlines()[0].strip()}; "
             f"{time.strftime('%Y-%m-%d', time.gmtime())}; commit "
-            f"{os.popen('git -C ' + ROOT + ' rev-parse --short HEAD').read().strip()}; protocol: "
+            f"{a.engine_commit or os.popen('git -C ' + ROOT + ' rev-parse --short HEAD').read().strip()}; "
+            f"protocol: "
             f"settle, {a.warmup_rev} rev warm-up, {a.sample_rev} rev sampled, 4 mm grid, 1 thread"]
     for scene in a.scenes.split(","):
         an = analyse(a.work, scene, rows)

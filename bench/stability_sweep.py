@@ -2,9 +2,11 @@
 """Stability stress of the engine (issue 6): where do runs break, and do the guards catch every one?
 
 Part 1, limits: for bench-4mm (smooth) and bench-4mm-rough2, short runs (settle, then 0.15 rev of
-rotation) over dt_fraction at tc = 1e-4 s and over the collision time at dt = tc/50 and tc/10, with
+rotation) over dt_fraction at tc = 1e-4 s (50, the resolved run every other is compared with, down
+to 1.2) and over the collision time at dt = tc/50 and tc/10, with
 `demd run --unchecked-fidelity` so that settings submission refuses are run anyway. Each run either
-finishes (its /summary gives the largest overlap ratio) or is stopped by a guard, in which case no
+finishes (its /summary gives the largest overlap ratio, the probe's restitution and the mean kinetic
+energy, which must stay within 2x of the resolved run's) or is stopped by a guard, in which case no
 result file may exist and no non-finite number may have been written.
 
 Part 2, the ends of the allowed ranges (fill 0.05 and 0.7, rpm 0.5 and 60, d 0.5 mm and 8 mm,
@@ -51,6 +53,10 @@ def run_job(demd, work, name, spec, unchecked):
             s = h["summary"].attrs
             r["max_overlap_ratio"] = float(s["max_overlap_ratio"])
             r["kinetic_energy_j"] = float(s["kinetic_energy_J"])
+            r["max_kinetic_energy_j"] = float(s["max_kinetic_energy_J"])
+            r["max_centre_radius_m"] = float(s["max_centre_radius_m"])
+            r["e_mean"] = float(s["numerical_restitution"])
+            r["e_max"] = float(s["numerical_restitution_max"])
             r["particles"] = int(s["particle_count"])
             r["wall_particles"] = int(s["wall_particle_count"])
             # Observables not asked for are NaN by design (docs/hdf5_layout.md): check the run's own.
@@ -65,7 +71,7 @@ def limit_specs():
             "outputs": {"meanFields": False, "finalParticles": False, "recirculation": False}}
     runs = []
     for scene, rough in (("smooth", 0.0), ("rough2", 0.002)):
-        for dtf in (20, 10, 5, 3, 2, 1.5, 1.2):
+        for dtf in (50, 20, 10, 5, 4, 3, 2, 1.5, 1.2):
             runs.append((f"{scene}_tc1e-4_dt{dtf}", dict(base, roughness=rough, dtFraction=dtf)))
         for dtf in (50, 10):
             for tc in (3e-4, 1e-3, 2e-3, 5e-3, 1e-2):
@@ -92,20 +98,33 @@ def end_specs():
 
 
 def table(rows, title):
+    """A run that finished is judged against the resolved run of its scene (tc = 1e-4 s, tc/50):
+    a mean kinetic energy more than twice as high is a result that looks valid and is not."""
     print(f"\n{title}\n")
-    print("| run | collision time (s) | dt fraction | outcome | largest overlap / d | wall (s) |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| run | collision time (s) | dt fraction | outcome | largest overlap / d | e (mean, worst "
+          "phase) | KE / resolved run | wall (s) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    resolved = {r["name"].split("_")[0]: r.get("kinetic_energy_j") for r in rows
+                if r["rc"] == 0 and r["name"].endswith("_tc1e-4_dt50")}
     for r in rows:
+        ke_ratio = float("nan")
+        ref = resolved.get(r["name"].split("_")[0])
+        if r["rc"] == 0 and ref:
+            ke_ratio = r["kinetic_energy_j"] / ref
         if r["rc"] == 0:
             outcome = "ran" + ("" if r.get("finite", True) else ", NON-FINITE SUMMARY")
+            if ke_ratio > 2.0:
+                outcome += ", UNSTABLE BUT NOT STOPPED (energy)"
         elif r["rc"] == 1:
             outcome = "stopped by a guard" + ("" if not r["file"] else ", BUT A FILE WAS LEFT")
             outcome += ": " + r["message"][:160]
         else:
             outcome = "refused: " + r["message"][:200]
         ov = f"{r['max_overlap_ratio']:.4f}" if "max_overlap_ratio" in r else "-"
+        e = f"{r['e_mean']:.3f}, {r['e_max']:.3f}" if "e_mean" in r else "-"
+        ke = f"{ke_ratio:.2f}" if math.isfinite(ke_ratio) else "-"
         print(f"| {r['name']} | {r['collision_time']:g} | {r['dt_fraction']:g} | {outcome} | {ov} "
-              f"| {r['wall_s']} |")
+              f"| {e} | {ke} | {r['wall_s']} |")
 
 
 def main():

@@ -59,8 +59,8 @@ Status CheckFidelity(const SimConfig& c) {
     return InvalidArgument(
         "dt_fraction = " + Fmt(c.dt_fraction) + " resolves a collision by fewer than " +
         Fmt(kMinStepsPerContact) +
-        " steps: the restitution drifts (e = 0.896 instead of 0.87 at 10 steps, above 1 below "
-        "about 4, so collisions create energy); nearest stable setting: dt_fraction = " +
+        " steps: the restitution drifts (up to e = 0.896 instead of 0.87 at 10 steps, above 1 "
+        "below 4, so collisions create energy); nearest stable setting: dt_fraction = " +
         Fmt(kMinStepsPerContact));
   }
   const double tc_max = MaxStableCollisionTime(c);

@@ -3,17 +3,18 @@
 // cost of a job and its accuracy. This file holds
 //  - the presets the service offers (`fidelity` in the JobSpec). Balanced and fast are provisional:
 //    inside the stability region measured by bench/stability_sweep.py, their steps rebound with
-//    e = 0.879 (tc/25) and 0.882 (tc/20) for 0.87 (ContactLawTest); bench/fidelity_sweep.py
-//    measures their error
-//    against the reference in units of the noise floor, and its full run is what should move them
-//    (bench/RESULTS.md says how far it got);
+//    e = 0.870 on average over the contact phases, 0.879 (tc/25) and 0.882 (tc/20) at the worst
+//    phase, for 0.87 (ContactLawTest); bench/fidelity_sweep.py measures their error against the
+//    reference in units of the noise floor (bench/RESULTS.md);
 //  - the stability region, checked when a job is submitted: a setting outside it is refused with
 //    the nearest setting inside, rather than queued to fail (or worse, to finish with wrong numbers).
 //
 // Two limits, both from the contact law (core/contact_law.h):
 //  - dt_fraction >= kMinStepsPerContact. Velocity Verlet stays bounded down to about 1.6 steps per
-//    contact, but the restitution drifts: e = 0.8696 at tc/50, 0.896 at tc/10, 1.06 at tc/3
-//    (collisions then create energy). Ten steps keep e within 3%.
+//    contact, but the restitution drifts, by an amount that depends on where in a step the contact
+//    starts (core/collision_probe.h, 8 phases): worst phase e = 0.8696 at tc/50, 0.896 at tc/10,
+//    0.97 at tc/4, 1.06 at tc/3 (some collisions create energy; the engine refuses that whatever
+//    was submitted), and at tc/2 the mean is 1.03. Ten steps keep every phase within 3%.
 //  - the peak overlap of the hardest impact the scene can produce stays below kMaxPeakOverlap of
 //    the smallest diameter. An undamped contact of approach speed v reaches delta = v tc / pi, and no
 //    particle in the tumbler hits anything faster than v_max = sqrt(2 g D) + omega R (a fall across

@@ -20,6 +20,7 @@
 #include <spdlog/spdlog.h>
 
 #include "core/band_tracker.h"
+#include "core/collision_probe.h"
 #include "core/mean_field_accumulator.h"
 #include "core/observables.h"
 #include "core/recirculation.h"
@@ -73,6 +74,13 @@ Status CheckConfig(const SimConfig& c) {
   return Status::Ok();
 }
 
+// Farthest particle centre from the tumbler centre (the origin), m.
+double MaxCentreRadius(const Particles& p) {
+  double r2 = 0.0;
+  for (size_t i = 0; i < p.size(); ++i) r2 = std::max(r2, p.x[i].squaredNorm());
+  return std::sqrt(r2);
+}
+
 // Keeps the bookkeeping of one job: counters, progress reports, guards, stop requests.
 class Driver {
  public:
@@ -102,6 +110,9 @@ class Driver {
       Status s = guard_->Check(world_->particles(), ratio, kinetic_energy_, world_->step_count(),
                                world_->time());
       if (!s.ok()) return s;
+      max_centre_radius_ = std::max(max_centre_radius_, MaxCentreRadius(world_->particles()));
+      if (phase != RunPhase::kSettling)
+        max_rotating_energy_ = std::max(max_rotating_energy_, kinetic_energy_);
       if (observer_ != nullptr && observer_->StopRequested()) {
         std::ostringstream m;
         m << "stopped on request at step " << world_->step_count() << " (t = " << world_->time()
@@ -124,6 +135,8 @@ class Driver {
   void set_total_steps(int64_t total) { total_steps_ = total; }
   void set_rotation_start(double t) { rotation_start_ = t; }
   double max_overlap() const { return max_overlap_; }
+  double max_centre_radius() const { return max_centre_radius_; }
+  double max_rotating_energy() const { return max_rotating_energy_; }
   double elapsed() const { return Seconds(start_, Clock::now()); }
 
  private:
@@ -165,6 +178,8 @@ class Driver {
   double kinetic_energy_ = 0.0;
   double interval_overlap_ = 0.0;
   double max_overlap_ = 0.0;
+  double max_centre_radius_ = 0.0;    // m, over the guard checks
+  double max_rotating_energy_ = 0.0;  // J, over the guard checks once rotating
 };
 
 }  // namespace
@@ -242,9 +257,16 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
   limits.escape_radius = config.tumbler_radius + config.roughness + d_max;
   limits.dt_fraction = config.dt_fraction;
   limits.min_steps_per_contact = config.min_steps_per_contact;
+  limits.restitution = config.restitution;
   StabilityGuard guard(limits);
 
   if (Status r = guard.CheckResolution(0, 0.0); !r.ok()) return r;
+  const ProbedCollision probe = ProbeHeadOnCollision(species, config.d, config.d, dt);
+  spdlog::info("dem job: a head-on collision at this dt rebounds with e = {:.4f} (largest {:.4f}; "
+               "restitution {}) after {:.4f} tc",
+               probe.restitution, probe.max_restitution, config.restitution,
+               probe.duration_s / config.collision_time);
+  if (Status r = guard.CheckCollision(probe, 0, 0.0); !r.ok()) return r;
   Driver driver(config, observer, &world, &guard);
   driver.set_total_steps(settle_steps + warm_steps + sample_steps);
 
@@ -346,6 +368,11 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
       sample_wall > 0.0 ? static_cast<double>(n) * static_cast<double>(sample_steps) / sample_wall
                         : 0.0;
   out.max_overlap_ratio = driver.max_overlap();
+  out.max_centre_radius_m = driver.max_centre_radius();
+  out.max_kinetic_energy_j = driver.max_rotating_energy();
+  out.numerical_restitution = probe.restitution;
+  out.numerical_restitution_max = probe.max_restitution;
+  out.numerical_collision_time_s = probe.duration_s;
   out.kinetic_energy_j = ke_count > 0 ? ke_sum / static_cast<double>(ke_count) : world.KineticEnergy();
   out.settle_time_s = settle_time;
   out.threads = threads;

@@ -60,6 +60,13 @@ struct RunOutput {
   double particle_steps_per_second = 0.0;  // bed particles x steps / wall time, sampling phase
   double max_overlap_ratio = 0.0;          // over the whole run
   double kinetic_energy_j = 0.0;           // mean over the sampling window
+  double max_kinetic_energy_j = 0.0;       // largest at a guard check once rotating
+  double max_centre_radius_m = 0.0;        // farthest particle centre from the tumbler centre, m
+  // A head-on collision integrated at the job's dt (core/collision_probe.h): how well the time
+  // step resolves the contact law's e and tc.
+  double numerical_restitution = 0.0;      // mean over the contact phases
+  double numerical_restitution_max = 0.0;  // largest over them (the guard refuses >= 1)
+  double numerical_collision_time_s = 0.0;
   double settle_time_s = 0.0;              // simulated time spent settling
   int threads = 1;
   // Derived constants actually used (logged and stored for provenance)

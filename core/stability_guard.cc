@@ -25,6 +25,20 @@ Status StabilityGuard::CheckResolution(int64_t step, double time) const {
   return Fail(c.str(), step, time, limits_.dt_fraction);
 }
 
+Status StabilityGuard::CheckCollision(const ProbedCollision& probe, int64_t step,
+                                     double time) const {
+  if (std::isfinite(probe.max_restitution) && probe.max_restitution < 1.0) return Status::Ok();
+  std::ostringstream c;
+  if (!std::isfinite(probe.max_restitution)) {
+    c << "a head-on collision integrated at this time step never parted";
+  } else {
+    c << "energy-creating contacts: a head-on collision integrated at this time step rebounds with e up to "
+      << probe.max_restitution << " (mean " << probe.restitution << "; the material's restitution is " << limits_.restitution
+      << "), so every collision adds energy";
+  }
+  return Fail(c.str(), step, time, limits_.dt_fraction);
+}
+
 Status StabilityGuard::Check(const Particles& p, double overlap_ratio, double kinetic_energy,
                              int64_t step, double time) const {
   const double dtf = limits_.dt_fraction;

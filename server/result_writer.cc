@@ -482,6 +482,11 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
     AttrDouble(sum, "particle_steps_per_second", out.particle_steps_per_second);
     AttrDouble(sum, "max_overlap_ratio", out.max_overlap_ratio);
     AttrDouble(sum, "kinetic_energy_J", out.kinetic_energy_j);
+    AttrDouble(sum, "max_kinetic_energy_J", out.max_kinetic_energy_j);
+    AttrDouble(sum, "max_centre_radius_m", out.max_centre_radius_m);
+    AttrDouble(sum, "numerical_restitution", out.numerical_restitution);
+    AttrDouble(sum, "numerical_restitution_max", out.numerical_restitution_max);
+    AttrDouble(sum, "numerical_collision_time_s", out.numerical_collision_time_s);
     AttrDouble(sum, "settle_time_s", out.settle_time_s);
     AttrInt(sum, "threads", out.threads);
     AttrDouble(sum, "dt_s", out.dt);

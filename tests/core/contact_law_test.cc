@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/collision_probe.h"
 #include "core/rough_wall.h"
 #include "core/sim_config.h"
 #include "core/world.h"
@@ -30,47 +31,17 @@ WorldConfig NoGravity(double dt_fraction = 50.0, double mu = 0.7) {
   return c;
 }
 
-// Follows a signed gap (> 0 apart) through one contact and returns the interpolated times at which
-// it closes and opens again. `gap` is evaluated after each step.
-template <class Gap>
-void TimeContact(World& w, Gap gap, double* t_in, double* t_out, int max_steps = 200000) {
-  double g_prev = gap(), t_prev = w.time();
-  *t_in = *t_out = -1.0;
-  for (int s = 0; s < max_steps; ++s) {
-    w.Step();
-    const double g = gap();
-    if (*t_in < 0.0 && g_prev > 0.0 && g <= 0.0) *t_in = t_prev + (w.time() - t_prev) * g_prev / (g_prev - g);
-    if (*t_in >= 0.0 && g_prev <= 0.0 && g > 0.0) {
-      *t_out = t_prev + (w.time() - t_prev) * (-g_prev) / (g - g_prev);
-      // A few more steps so that the velocities are those after the contact.
-      for (int k = 0; k < 5; ++k) w.Step();
-      return;
-    }
-    g_prev = g;
-    t_prev = w.time();
-  }
-}
-
 struct Collision {
-  double restitution;
+  double restitution;      // mean over the contact phases
+  double max_restitution;  // worst phase
   double duration;
 };
 
+// Through the same probe RunSimulation uses before a job's first step (core/collision_probe.h).
 Collision HeadOnPair(double d1, double d2, double dt_fraction) {
-  World w(NoGravity(dt_fraction));
-  const double v = 0.5;
-  w.AddParticle(Vec3(-0.5 * d1 - 1e-4, 0, 0), Vec3(v, 0, 0), d1);
-  w.AddParticle(Vec3(0.5 * d2 + 1e-4, 0, 0), Vec3(-v, 0, 0), d2);
-  auto index = [&](int id) { return w.particles().id[0] == id ? 0 : 1; };
-  auto gap = [&]() {
-    const Particles& p = w.particles();
-    return (p.x[0] - p.x[1]).norm() - p.radius[0] - p.radius[1];
-  };
-  double t_in, t_out;
-  TimeContact(w, gap, &t_in, &t_out);
-  const Particles& p = w.particles();
-  const double v_after = (p.v[index(1)] - p.v[index(0)])[0];
-  return {v_after / (2.0 * v), t_out - t_in};
+  const ProbedCollision c = ProbeHeadOnCollision(NoGravity(dt_fraction).species, d1, d2,
+                                                 kTc / dt_fraction);
+  return {c.restitution, c.max_restitution, c.duration_s};
 }
 
 TEST(ContactLawTest, HeadOnEqualSpheres) {
@@ -90,22 +61,32 @@ TEST(ContactLawTest, HeadOnUnequalSpheres) {
 }
 
 TEST(ContactLawTest, CoarseStepMissesRestitution) {
-  // Why the engine refuses dt_fraction < 10 (StabilityGuard::CheckResolution): at tc/3 the
-  // integrated collision rebounds faster than it came (e > 1: every collision creates energy),
-  // at tc/10 it is within a few percent, at tc/50 (the paper) within 0.1% (tests above).
+  // Why the engine refuses dt_fraction < 10 at submission and, always, a step at which the probe
+  // creates energy (StabilityGuard::CheckCollision): e depends on where in a step the contact
+  // starts. At tc/3 the mean over the phases is still 0.89 but the worst phase rebounds faster than
+  // it came (e > 1); at tc/2 even the mean does (measured 1.03: the bed heats up); at tc/10 every
+  // phase is within 3%, at tc/50 (the paper) within 0.1% (tests above).
   const Collision coarse = HeadOnPair(0.004, 0.004, 3.0);
+  const Collision coarser = HeadOnPair(0.004, 0.004, 2.0);
   const Collision fine = HeadOnPair(0.004, 0.004, 10.0);
-  std::printf("tc/3: e = %.4f, duration = %.3e s; tc/10: e = %.4f, duration = %.3e s\n",
-              coarse.restitution, coarse.duration, fine.restitution, fine.duration);
-  EXPECT_GT(coarse.restitution, 1.0);
-  EXPECT_LT(std::abs(fine.restitution - kE), 0.05 * kE);
-  // The steps of the balanced (tc/25) and fast (tc/20) presets (core/fidelity.cc): e = 0.879 and
-  // 0.882, within 1.5%.
+  std::printf("tc/3: e = %.4f (worst %.4f); tc/2: e = %.4f (worst %.4f); tc/10: e = %.4f (worst "
+              "%.4f)\n",
+              coarse.restitution, coarse.max_restitution, coarser.restitution,
+              coarser.max_restitution, fine.restitution, fine.max_restitution);
+  EXPECT_GT(coarse.max_restitution, 1.0);
+  EXPECT_LT(coarse.restitution, 1.0);
+  EXPECT_GT(coarser.restitution, 1.0);
+  EXPECT_LT(std::abs(fine.max_restitution - kE), 0.05 * kE);
+  EXPECT_LT(std::abs(fine.restitution - kE), 0.005 * kE);
+  // The steps of the balanced (tc/25) and fast (tc/20) presets (core/fidelity.cc): e = 0.870 on
+  // average, 0.879 and 0.882 at the worst phase.
   for (double steps : {25.0, 20.0}) {
     const Collision c = HeadOnPair(0.004, 0.004, steps);
-    std::printf("tc/%.0f: e = %.4f, duration = %.4f tc\n", steps, c.restitution, c.duration / kTc);
-    EXPECT_LT(std::abs(c.restitution - kE), 0.015 * kE) << "tc/" << steps;
-    EXPECT_NEAR(c.duration, kTc, 0.05 * kTc) << "tc/" << steps;
+    std::printf("tc/%.0f: e = %.4f (worst %.4f), duration = %.4f tc\n", steps, c.restitution,
+                c.max_restitution, c.duration / kTc);
+    EXPECT_LT(std::abs(c.restitution - kE), 0.005 * kE) << "tc/" << steps;
+    EXPECT_LT(std::abs(c.max_restitution - kE), 0.015 * kE) << "tc/" << steps;
+    EXPECT_NEAR(c.duration, kTc, 0.01 * kTc) << "tc/" << steps;
   }
 }
 
@@ -115,8 +96,8 @@ TEST(ContactLawTest, HeadOnSmoothWall) {
   w.SetSmoothWall(R);
   w.AddParticle(Vec3(0, 0, -(R - 0.5 * d - 1e-4)), Vec3(0, 0, -v), d);
   auto gap = [&]() { return R - w.particles().x[0].norm() - w.particles().radius[0]; };
-  double t_in, t_out;
-  TimeContact(w, gap, &t_in, &t_out);
+  const ContactTimes t = TimeContact(w, gap);
+  const double t_in = t.closed_s, t_out = t.opened_s;
   const double e = w.particles().v[0][2] / v;
   std::printf("smooth wall: e = %.6f, duration = %.6e s\n", e, t_out - t_in);
   EXPECT_NEAR(e, kE, 0.005 * kE);
@@ -131,8 +112,8 @@ TEST(ContactLawTest, HeadOnSingleWallParticle) {
   w.SetRoughWall(wall, R);
   w.AddParticle(Vec3(0, 0, -(R - 0.5 * d - 1e-4)), Vec3(0, 0, -v), d);
   auto gap = [&]() { return (w.particles().x[0] - c).norm() - 0.5 * (d + dw); };
-  double t_in, t_out;
-  TimeContact(w, gap, &t_in, &t_out);
+  const ContactTimes t = TimeContact(w, gap);
+  const double t_in = t.closed_s, t_out = t.opened_s;
   const double e = w.particles().v[0][2] / v;
   std::printf("wall particle: e = %.6f, duration = %.6e s\n", e, t_out - t_in);
   EXPECT_NEAR(e, kE, 0.005 * kE);
@@ -149,8 +130,8 @@ TEST(ContactLawTest, ObliqueSlidingImpactOnPlane) {
   const Vec3 v0(2.0, 0.0, -0.5);
   w.AddParticle(Vec3(0, 0, 0.5 * d + 1e-4), v0, d);
   auto gap = [&]() { return w.particles().x[0][2] - w.particles().radius[0]; };
-  double t_in, t_out;
-  TimeContact(w, gap, &t_in, &t_out);
+  const ContactTimes t = TimeContact(w, gap);
+  ASSERT_GT(t.opened_s, t.closed_s);  // the impact ended within the steps given
   const Vec3 dp = w.particles().mass[0] * (w.particles().v[0] - v0);
   const double ratio = -dp[0] / dp[2];
   std::printf("sliding impact on plane: J_t / J_n = %.6f (mu = %.2f)\n", ratio, mu);

@@ -65,6 +65,15 @@ TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   EXPECT_NEAR(o.gamma_n, -std::log(0.87) / 1e-4, 1e-9);
   EXPECT_GT(o.max_overlap_ratio, 0.0);
   EXPECT_LT(o.max_overlap_ratio, 0.05);
+  // tc/50 resolves the collision: the probe rebounds with the material's e after tc.
+  EXPECT_NEAR(o.numerical_restitution, 0.87, 0.005);
+  EXPECT_NEAR(o.numerical_collision_time_s, 1e-4, 2e-6);
+  // Every centre stayed inside the wall (within a contact overlap); the rotating energy peaked above
+  // the window's mean but within the same order.
+  EXPECT_LT(o.max_centre_radius_m, c.tumbler_radius - 0.5 * 0.95 * c.d + 0.05 * c.d);
+  EXPECT_GT(o.max_centre_radius_m, 0.5 * c.tumbler_radius);
+  EXPECT_GE(o.max_kinetic_energy_j, 0.5 * o.kinetic_energy_j);
+  EXPECT_LT(o.max_kinetic_energy_j, 20.0 * o.kinetic_energy_j);
   EXPECT_GT(o.settle_time_s, 0.0);
   EXPECT_LE(o.settle_time_s, c.settle_time + 1e-9);
   EXPECT_GT(o.particle_steps_per_second, 0.0);
@@ -147,6 +156,27 @@ TEST(RunSimulationTest, CoarseTimeStepIsAbortedNamingTheStep) {
   EXPECT_EQ(r.status().code(), StatusCode::kAborted);
   EXPECT_NE(r.status().message().find("step"), std::string::npos) << r.status().message();
   EXPECT_NE(r.status().message().find("dt_fraction"), std::string::npos);
+}
+
+// With the submission-time resolution check switched off (demd run --unchecked-fidelity), the
+// collision probe still refuses a step that makes collisions create energy, before the first step;
+// a coarse step that still dissipates runs and reports its numerical restitution.
+TEST(RunSimulationTest, EnergyCreatingStepIsRefusedEvenUnchecked) {
+  SimConfig c = SmallScene();
+  c.min_steps_per_contact = 1.0;
+  c.dt_fraction = 2.0;
+  StatusOr<RunOutput> r = RunSimulation(c, nullptr);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kAborted);
+  EXPECT_NE(r.status().message().find("energy-creating contacts"), std::string::npos)
+      << r.status().message();
+  EXPECT_NE(r.status().message().find("at step 0"), std::string::npos) << r.status().message();
+  c.dt_fraction = 6.0;
+  c.sample_revolutions = 0.01;
+  r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_LT(r->numerical_restitution, 1.0);
+  EXPECT_GT(r->numerical_restitution, 0.87 + 0.005);  // coarse steps dissipate less
 }
 
 // Sense of rotation (SPEC "Geometry and frame"): the free surface flows from y > 0 to y < 0, so the
