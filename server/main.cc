@@ -43,7 +43,7 @@ class ConsoleObserver : public dem::RunObserver {
 };
 
 int RunForeground(const std::string& spec_path, const std::string& out_path, int threads,
-                  bool unchecked_fidelity) {
+                  bool unchecked_fidelity, int64_t max_particles, int64_t max_wall_particles) {
   std::ifstream in(spec_path);
   if (!in) {
     std::fprintf(stderr, "demd run: cannot read %s\n", spec_path.c_str());
@@ -61,8 +61,8 @@ int RunForeground(const std::string& spec_path, const std::string& out_path, int
   if (threads > 0) spec.set_threads(threads);
   dem::ServerLimits limits;
   limits.hardware_threads = HardwareThreads();
-  limits.max_bed_particles = 10'000'000;
-  limits.max_wall_particles = 10'000'000;
+  limits.max_bed_particles = max_particles;
+  limits.max_wall_particles = max_wall_particles;
   limits.check_fidelity = !unchecked_fidelity;
   auto config = dem::SpecToConfig(spec, limits);
   if (!config.ok()) {
@@ -166,6 +166,10 @@ int main(int argc, char** argv) {
   run->add_option("--spec", spec_path, "JobSpec in protobuf JSON")->required();
   run->add_option("--out", out_path, "HDF5 result to write")->capture_default_str();
   run->add_option("--threads", threads, "Threads (0 = the spec's, else all cores)");
+  // The same limits as the server's by default, so that a spec runs here exactly when it would be
+  // accepted there.
+  run->add_option("--max-particles", max_particles, "Largest bed particle count accepted")->capture_default_str();
+  run->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")->capture_default_str();
   bool unchecked_fidelity = false;
   run->add_flag("--unchecked-fidelity", unchecked_fidelity,
                 "Benchmarks only: run a collision time or dt_fraction that submission would refuse "
@@ -174,5 +178,5 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
   if (*serve) return Serve(listen, data_dir, workers, max_particles, max_wall, port_file);
-  return RunForeground(spec_path, out_path, threads, unchecked_fidelity);
+  return RunForeground(spec_path, out_path, threads, unchecked_fidelity, max_particles, max_wall);
 }
