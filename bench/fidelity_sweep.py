@@ -158,7 +158,57 @@ def analyse(work, scene, rows):
         line["errors"] = {k: abs(o[k] - mean[k]) / floor[k] if floor[k] > 0 else float("nan")
                           for k in OBS}
         table.append(line)
-    return {"mean": mean, "floor": floor, "rows": table, "cells": int(mask.sum())}
+    groups = analyse_groups(work, scene, rows, data, vmean, mask, mean, floor, ref_origin, ref_h)
+    return {"mean": mean, "floor": floor, "rows": table, "cells": int(mask.sum()), "groups": groups}
+
+
+def analyse_groups(work, scene, rows, ref_data, vmean, mask, mean, floor, ref_origin, ref_h):
+    """Settings run with several seeds (--preset-seeds): their systematic shift from the reference.
+
+    A single run's error mixes the setting's bias with the statistical noise of both sides, and a
+    floor from three seeds is itself uncertain (its 95% range spans a factor of 12). With n seeds
+    of a setting the shift of its mean, |mean_g - mean_ref|, is measured against a pooled floor (the
+    spread of the reference seeds and of the setting's seeds together, 2 + n - 1 degrees of freedom,
+    assuming the setting does not change the statistical noise of a window) and tested by
+    z = shift / (floor sqrt(1/n + 1/3)). Velocity: relative L2 difference of the setting's mean field
+    from the reference mean, in single-seed floors; pure noise gives about sqrt(1/n + 1/3)."""
+    by = {}
+    for r in rows:
+        n = r["name"]
+        if not n.startswith(scene + "_") or r["rc"] != 0:
+            continue
+        key = n[len(scene) + 1:]
+        if key == "fast" or key.startswith("fast_seed"):
+            by.setdefault("fast", []).append(r)
+        elif "_seed" in key and not key.startswith("reference"):
+            by.setdefault(key.rsplit("_seed", 1)[0], []).append(r)
+    out = {}
+    for g, rs in by.items():
+        if len(rs) < 3:
+            continue
+        data = [observables(os.path.join(work, r["name"] + ".h5")) for r in rs]
+        ng = len(data)
+        res = {"seeds": ng, "wall_s": float(np.mean([r["wall_s"] for r in rs])), "shift": {},
+               "z": {}, "pooled_floor": {}}
+        for k in OBS[:-1]:
+            vals = np.array([d[0][k] for d in data])
+            ref_vals = np.array([d[0][k] for d in ref_data])
+            pooled = math.sqrt(((len(ref_vals) - 1) * ref_vals.var(ddof=1) + (ng - 1) * vals.var(ddof=1))
+                               / (len(ref_vals) - 1 + ng - 1))
+            shift = abs(vals.mean() - mean[k])
+            res["pooled_floor"][k] = pooled
+            res["shift"][k] = shift / pooled
+            res["z"][k] = shift / (pooled * math.sqrt(1.0 / ng + 1.0 / len(ref_vals)))
+        vs = []
+        for d in data:
+            v = d[1]
+            if v.shape != vmean.shape or abs(d[4] - ref_h) > 1e-12:
+                v = resample(v, d[3], d[4], ref_origin, ref_h, vmean.shape[:3])
+            vs.append(v)
+        res["shift"]["velocity_l2"] = rel_l2(np.mean(vs, axis=0), vmean, mask) / floor["velocity_l2"]
+        res["z"]["velocity_l2"] = res["shift"]["velocity_l2"] / math.sqrt(1.0 / ng + 1.0 / len(ref_data))
+        out[g] = res
+    return out
 
 
 def markdown(scene, a):
@@ -179,6 +229,20 @@ def markdown(scene, a):
         errs = [r["errors"][k] for k in OBS]
         out.append(f"| {r['name']} | {r['wall_s']:.0f} | {r['pss']:.3g} | " +
                    " | ".join(f"{e:.2f}" for e in errs) + f" | {max(errs):.2f} |")
+    if a.get("groups"):
+        ref_wall = np.mean([r["wall_s"] for r in a["rows"] if r["name"].startswith("reference")])
+        out += ["", "Settings run with several seeds: shift of their mean from the reference mean, "
+                "in pooled noise floors (z, the shift over its standard error, in brackets):", "",
+                "| setting | seeds | mean wall (s) | quicker than reference | " +
+                " | ".join(LABEL[k] for k in OBS) + " | largest |",
+                "| --- | --- | --- | --- |" + " --- |" * (len(OBS) + 1)]
+        for g, r in sorted(a["groups"].items()):
+            out.append(f"| {g} | {r['seeds']} | {r['wall_s']:.0f} | {ref_wall / r['wall_s']:.1f}x | " +
+                       " | ".join(f"{r['shift'][k]:.2f} ({r['z'][k]:.1f})" for k in OBS) +
+                       f" | {max(r['shift'].values()):.2f} |")
+        out.append("\npooled floors: " + "; ".join(
+            f"{g}: " + ", ".join(f"{LABEL[k]} {r['pooled_floor'][k]:.3g}" for k in OBS[:-1])
+            for g, r in sorted(a["groups"].items())))
     return "\n".join(out)
 
 
@@ -188,13 +252,16 @@ def plot(analyses, path):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for scene, a in analyses.items():
+        # Single runs only: the extra seeds of --preset-seeds may run alongside other work (their
+        # observables count, their wall times do not).
         pts = [(r["wall_s"], max(r["errors"].values()), r["name"]) for r in a["rows"]
-               if r["rc"] == 0]
+               if r["rc"] == 0 and ("_seed" not in r["name"] or r["name"].startswith("reference"))]
         ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=scene)
         for x, y, n in pts:
             ax.annotate(n, (x, y), fontsize=6, xytext=(3, 2), textcoords="offset points")
     ax.axhline(2.0, color="k", ls="--", lw=0.8, label="two noise floors")
     ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_xlabel("wall time of the job, s (1 thread)")
     ax.set_ylabel("largest error over the observables, noise floors")
     ax.legend(fontsize=8)
@@ -208,6 +275,10 @@ def main():
     ap.add_argument("--scenes", default="smooth,rough2")
     ap.add_argument("--sample-rev", type=float, default=0.5)
     ap.add_argument("--warmup-rev", type=float, default=0.25)
+    ap.add_argument("--preset-seeds", type=int, default=1,
+                    help="seeds of the fast preset and of each --candidate (seed 1 is the sweep's)")
+    ap.add_argument("--candidate", action="append", default=[],
+                    help="TC:DTF, a setting run with --preset-seeds seeds, e.g. 5e-4:10")
     ap.add_argument("--engine-commit", default="",
                     help="commit of the demd binary, when it is not the checkout's HEAD")
     ap.add_argument("--only-reference", action="store_true")
@@ -238,6 +309,16 @@ def main():
             (f"{scene}_fast_twicewindow",
              spec_for(scene, a, fidelity=fast, sampleRevolutions=a.sample_rev * 2)),
         ]
+    for scene in a.scenes.split(","):
+        if a.only_reference:
+            break
+        for k in range(2, a.preset_seeds + 1):
+            jobs.append((f"{scene}_fast_seed{k}", spec_for(scene, a, k, fidelity="FIDELITY_FAST")))
+        for cand in a.candidate:
+            tc, dtf = (float(x) for x in cand.split(":"))
+            for k in range(1, a.preset_seeds + 1):
+                jobs.append((f"{scene}_tc{tc:g}_dt{dtf:g}_seed{k}",
+                             spec_for(scene, a, k, collisionTime=tc, dtFraction=dtf)))
     jobs.sort(key=lambda j: -cost(j[1]))
     with cf.ThreadPoolExecutor(2) as pool:
         list(pool.map(lambda j: run(a.demd, a.work, *j), jobs))

@@ -10,5 +10,5 @@ SPEC=${1:-$ROOT/bench/specs/bench-4mm-20rev-fast.json}
 WORK=${2:-$ROOT/build/long_run}
 DEMD=${DEMD:-$ROOT/build/server/demd}
 mkdir -p "$WORK"
-"$DEMD" run --spec "$SPEC" --out "$WORK/long.h5" 2> "$WORK/long.log"
+"$DEMD" run --spec "$SPEC" --out "$WORK/long.h5" > "$WORK/long.log" 2>&1
 /usr/bin/python3 "$ROOT/bench/long_run_report.py" "$WORK/long.h5" "$WORK/long.log" "$WORK/energy.png"

@@ -53,7 +53,7 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction,
           "collision time / time step, [10, 1000]; default from --fidelity (reference: 50)");
   AddText(submit, "--fidelity", "NAME", f.fidelity,
-          "reference (tc 1e-4 s, tc/50), balanced (3e-4 s, tc/25) or fast (1e-3 s, tc/20); "
+          "reference (tc 1e-4 s, tc/50), balanced (1e-4 s, tc/10) or fast (5e-4 s, tc/10); "
           "--collision-time and --dt-fraction override it; default reference");
   AddText(submit, "--restitution", "NUMBER", f.restitution, "normal restitution, (0, 1]; default 0.87");
   AddText(submit, "--friction", "NUMBER", f.friction, "particle-particle friction, [0, 2]; default 0.7");

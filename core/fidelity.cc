@@ -25,12 +25,20 @@ NumericalSetting PresetSetting(FidelityPreset preset) {
   switch (preset) {
     case FidelityPreset::kReference:
       return {1e-4, 50.0};
+    // From bench/fidelity_sweep.py (bench/RESULTS.md, "Run time against error"): at equal cost, a
+    // coarser step at the same stiffness moved the observables less than softer contacts.
     case FidelityPreset::kBalanced:
-      return {3e-4, 25.0};
+      return {1e-4, 10.0};
     case FidelityPreset::kFast:
-      return {1e-3, 20.0};
+      return {5e-4, 10.0};
   }
   return {};
+}
+
+NumericalSetting PresetSetting(FidelityPreset preset, const SimConfig& scene) {
+  NumericalSetting s = PresetSetting(preset);
+  s.collision_time = std::min(s.collision_time, FloorTwoDigits(MaxStableCollisionTime(scene)));
+  return s;
 }
 
 const char* PresetName(FidelityPreset preset) {

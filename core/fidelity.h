@@ -1,11 +1,13 @@
 // Numerical fidelity of a job: the collision time tc (the contact stiffness; steps per simulated
 // second scale as 1/tc) and the steps per collision, dt_fraction = tc / dt. Together they set the
 // cost of a job and its accuracy. This file holds
-//  - the presets the service offers (`fidelity` in the JobSpec). Balanced and fast are provisional:
-//    inside the stability region measured by bench/stability_sweep.py, their steps rebound with
-//    e = 0.870 on average over the contact phases, 0.879 (tc/25) and 0.882 (tc/20) at the worst
-//    phase, for 0.87 (ContactLawTest); bench/fidelity_sweep.py measures their error against the
-//    reference in units of the noise floor (bench/RESULTS.md);
+//  - the presets the service offers (`fidelity` in the JobSpec), chosen from the front measured by
+//    bench/fidelity_sweep.py (bench/RESULTS.md): reference tc = 1e-4 s, tc/50 (the paper);
+//    balanced the same stiffness at tc/10 (5x fewer steps); fast tc = 5e-4 s at tc/10 (25x fewer
+//    steps, 14-16x quicker). At a given cost, coarser steps moved the observables less than softer
+//    contacts did (fast's former tc = 1e-3 s, tc/20 shifted the rough-wall angle of repose by
+//    0.95 deg, tc = 5e-4 s, tc/10 by 0.57 deg). At tc/10 a collision rebounds with e = 0.870 on
+//    average over the contact phases and 0.896 at the worst phase, for 0.87 (ContactLawTest);
 //  - the stability region, checked when a job is submitted: a setting outside it is refused with
 //    the nearest setting inside, rather than queued to fail (or worse, to finish with wrong numbers).
 //
@@ -43,6 +45,10 @@ constexpr double kMinStepsPerContact = 10.0;
 constexpr double kMaxPeakOverlap = 0.2;  // of the smallest diameter, for the hardest impact
 
 NumericalSetting PresetSetting(FidelityPreset preset);
+// The preset for a scene (geometry, d, rpm and polydispersity set): its collision time capped at the
+// scene's largest stable one rounded down to two digits, so that a preset is never refused (a
+// 1 mm bed's fast preset gets stiffer contacts than a 4 mm bed's).
+NumericalSetting PresetSetting(FidelityPreset preset, const SimConfig& scene);
 const char* PresetName(FidelityPreset preset);
 
 // Fastest impact speed the scene can produce, m/s (see above).

@@ -198,6 +198,10 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   c.packing = opt("packing", spec.has_packing(), spec.packing(), 0.6, {0.3, 0.74});
   c.polydispersity = opt("polydispersity", spec.has_polydispersity(), spec.polydispersity(), 0.05,
                          {0.0, 0.2});
+  // A preset's collision time is capped at the scene's stable limit (core/fidelity.h); an explicit
+  // collision_time is taken as given and checked below.
+  if (!spec.has_collision_time() && v.status().ok())
+    c.collision_time = PresetSetting(preset, c).collision_time;
   c.settle_time = opt("settle_time", spec.has_settle_time(), spec.settle_time(), 1.0,
                       {0.01, 10.0, false, false, "s"});
   const double threads = spec.has_threads() ? spec.threads() : 0;

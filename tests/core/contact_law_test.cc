@@ -78,8 +78,11 @@ TEST(ContactLawTest, CoarseStepMissesRestitution) {
   EXPECT_GT(coarser.restitution, 1.0);
   EXPECT_LT(std::abs(fine.max_restitution - kE), 0.05 * kE);
   EXPECT_LT(std::abs(fine.restitution - kE), 0.005 * kE);
-  // The steps of the balanced (tc/25) and fast (tc/20) presets (core/fidelity.cc): e = 0.870 on
-  // average, 0.879 and 0.882 at the worst phase.
+  // The step of the balanced and fast presets (tc/10, core/fidelity.cc): e = 0.870 on average over
+  // the contact phases, 0.896 at the worst, and the contact lasts tc within 1.5%.
+  EXPECT_LT(std::abs(fine.max_restitution - kE), 0.035 * kE);
+  EXPECT_NEAR(fine.duration, kTc, 0.015 * kTc);
+  // Finer steps (tc/25, tc/20): every phase within 1.5%.
   for (double steps : {25.0, 20.0}) {
     const Collision c = HeadOnPair(0.004, 0.004, steps);
     std::printf("tc/%.0f: e = %.4f (worst %.4f), duration = %.4f tc\n", steps, c.restitution,

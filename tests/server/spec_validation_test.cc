@@ -394,6 +394,29 @@ TEST(SpecValidationFidelity, PresetsAndOverrides) {
   ExpectRefused(s, "fidelity", "REFERENCE (1), BALANCED (2), FAST (3)");
 }
 
+// A preset is never refused: on a 1 mm bed, whose stable limit is below the fast preset's 1e-3 s,
+// fast gets the limit rounded down (and keeps its dt fraction); an explicit collision time above
+// the limit is still refused.
+TEST(SpecValidationFidelity, PresetCollisionTimeCappedAtTheSceneLimit) {
+  v1::JobSpec s = Good();
+  s.set_d(0.001);
+  s.set_fill(0.05);
+  s.set_fidelity(v1::FIDELITY_FAST);
+  StatusOr<SimConfig> c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const double limit = MaxStableCollisionTime(*c);
+  EXPECT_LT(limit, 1e-3);
+  EXPECT_LE(c->collision_time, limit);
+  EXPECT_GT(c->collision_time, 0.9 * limit);
+  EXPECT_DOUBLE_EQ(c->dt_fraction, PresetSetting(FidelityPreset::kFast).dt_fraction);
+  s.set_fidelity(v1::FIDELITY_REFERENCE);
+  c = SpecToConfig(s, ServerLimits{});
+  ASSERT_TRUE(c.ok());
+  EXPECT_DOUBLE_EQ(c->collision_time, 1e-4);  // within the limit: the paper's value
+  s.set_collision_time(1e-3);
+  ExpectRefused(s, "collision_time = 0.001 s", "nearest stable setting");
+}
+
 // Too few steps per collision: refused at submission with the nearest stable setting, which itself
 // is accepted.
 TEST(SpecValidationFidelity, UnderResolvedContactRefusedWithNearestStableSetting) {
