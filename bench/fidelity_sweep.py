@@ -188,7 +188,8 @@ def analyse_groups(work, scene, rows, ref_data, vmean, mask, mean, floor, ref_or
             continue
         data = [observables(os.path.join(work, r["name"] + ".h5")) for r in rs]
         ng = len(data)
-        res = {"seeds": ng, "wall_s": float(np.mean([r["wall_s"] for r in rs])), "shift": {},
+        # No wall time: extra seeds may share the machine; the single runs' table has the timings.
+        res = {"seeds": ng, "shift": {},
                "z": {}, "pooled_floor": {}}
         for k in OBS[:-1]:
             vals = np.array([d[0][k] for d in data])
@@ -230,14 +231,12 @@ def markdown(scene, a):
         out.append(f"| {r['name']} | {r['wall_s']:.0f} | {r['pss']:.3g} | " +
                    " | ".join(f"{e:.2f}" for e in errs) + f" | {max(errs):.2f} |")
     if a.get("groups"):
-        ref_wall = np.mean([r["wall_s"] for r in a["rows"] if r["name"].startswith("reference")])
         out += ["", "Settings run with several seeds: shift of their mean from the reference mean, "
                 "in pooled noise floors (z, the shift over its standard error, in brackets):", "",
-                "| setting | seeds | mean wall (s) | quicker than reference | " +
-                " | ".join(LABEL[k] for k in OBS) + " | largest |",
-                "| --- | --- | --- | --- |" + " --- |" * (len(OBS) + 1)]
+                "| setting | seeds | " + " | ".join(LABEL[k] for k in OBS) + " | largest |",
+                "| --- | --- |" + " --- |" * (len(OBS) + 1)]
         for g, r in sorted(a["groups"].items()):
-            out.append(f"| {g} | {r['seeds']} | {r['wall_s']:.0f} | {ref_wall / r['wall_s']:.1f}x | " +
+            out.append(f"| {g} | {r['seeds']} | " +
                        " | ".join(f"{r['shift'][k]:.2f} ({r['z'][k]:.1f})" for k in OBS) +
                        f" | {max(r['shift'].values()):.2f} |")
         out.append("\npooled floors: " + "; ".join(
