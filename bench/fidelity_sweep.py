@@ -57,7 +57,9 @@ def spec_for(scene, args, seed=1, **over):
     return s
 
 
-PRESET = {"FIDELITY_BALANCED": (3e-4, 25.0), "FIDELITY_FAST": (1e-3, 20.0)}
+# (collision time, dt fraction) of the presets, for ordering the queue only: core/fidelity.cc is the
+# source, and a stale copy here only changes the order in which jobs run.
+PRESET = {"FIDELITY_BALANCED": (1e-4, 10.0), "FIDELITY_FAST": (5e-4, 10.0)}
 
 
 def cost(spec):
