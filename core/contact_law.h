@@ -35,6 +35,8 @@
 
 #include <Eigen/Core>
 
+#include "core/simd.h"
+
 namespace dem {
 
 struct ContactParams {
@@ -50,56 +52,57 @@ struct ContactParams {
 // overlap, `v` the velocity of i relative to j at the contact point (rotation included), `zeta` the
 // contact's tangential history (read and updated; unused when kFriction is false). Writes the total
 // force on i to `f` and its tangential part to `ft` (the caller turns it into torques).
-template <bool kFriction>
-inline void ContactKernel(const ContactParams& p, const double n[3], double delta, double m_eff,
-                          const double v[3], double dt, double zeta[3], double f[3],
-                          double ft[3]) {
-  const double vn = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+//
+// T is double for one contact, or simd::Pack for several at once in SIMD lanes (the pair loop): the
+// law has no branches, only selects, so every lane follows the same instructions.
+template <bool kFriction, class T>
+inline void ContactKernel(const ContactParams& p, const T n[3], T delta, T m_eff, const T v[3],
+                          double dt, T zeta[3], T f[3], T ft[3]) {
+  using simd::Abs;
+  using simd::Select;
+  using simd::Sqrt;
+  const T vn = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
   // F_n = k_n delta - 2 gamma_n m_eff vn, with k_n = m_eff (k_n / m_eff).
-  const double fn = m_eff * (p.kn_per_meff * delta - p.damping_per_meff * vn);
+  const T fn = m_eff * (p.kn_per_meff * delta - p.damping_per_meff * vn);
   f[0] = fn * n[0];
   f[1] = fn * n[1];
   f[2] = fn * n[2];
   if constexpr (kFriction) {
-    double z0 = zeta[0], z1 = zeta[1], z2 = zeta[2];
+    T z0 = zeta[0], z1 = zeta[1], z2 = zeta[2];
     // Rotate the stored displacement into the current tangent plane, keeping its length: the contact
     // normal turns as the pair rolls and the spring must turn with it. Removing the normal component
     // zn shortens zeta by the factor sqrt(1 - zn^2/|zeta|^2); the length is restored by dividing by
-    // it, except when zn^2 <= 1e-10 |zeta|^2 (the normal turned by less than 1e-5 rad since the last
-    // step: every contact of the bed that turns rigidly with the tumbler), where the factor differs
-    // from 1 by less than 5e-11 and its square root and division, the slowest operations of the
-    // contact, are skipped.
-    const double zz = z0 * z0 + z1 * z1 + z2 * z2;
-    const double zn = z0 * n[0] + z1 * n[1] + z2 * n[2];
+    // it. Both this factor and the Coulomb cut below are written as selects, not branches: the pair
+    // loop evaluates four contacts at once in SIMD lanes (core/force_compute.h), and a branch that
+    // goes either way at random (sliding or not) would otherwise mispredict on every few contacts.
+    const T zz = z0 * z0 + z1 * z1 + z2 * z2;
+    const T zn = z0 * n[0] + z1 * n[1] + z2 * n[2];
     z0 -= zn * n[0];
     z1 -= zn * n[1];
     z2 -= zn * n[2];
-    if (zn * zn > 1e-10 * zz) {
-      const double zp = z0 * z0 + z1 * z1 + z2 * z2;
-      const double keep = zp > 0.0 ? std::sqrt(zz / zp) : 0.0;
-      z0 *= keep;
-      z1 *= keep;
-      z2 *= keep;
-    }
+    const T zp = z0 * z0 + z1 * z1 + z2 * z2;
+    const T keep = Select(zp > 0.0, Sqrt(zz / zp), simd::Splat<T>(0.0));
+    z0 *= keep;
+    z1 *= keep;
+    z2 *= keep;
     // Accumulate the tangential relative displacement of this step.
     z0 += (v[0] - vn * n[0]) * dt;
     z1 += (v[1] - vn * n[1]) * dt;
     z2 += (v[2] - vn * n[2]) * dt;
-    const double ks = p.ks_over_kn * p.kn_per_meff * m_eff;
-    double t0 = -ks * z0, t1 = -ks * z1, t2 = -ks * z2;
-    const double limit = p.mu * std::abs(fn);
-    const double tt = t0 * t0 + t1 * t1 + t2 * t2;
-    if (tt > limit * limit) {
-      // Sliding: the force is cut to the Coulomb limit and the spring to the length that holds
-      // exactly that force (zeta = -F_t / k_s), i.e. both scaled by the same factor.
-      const double scale = limit / std::sqrt(tt);
-      t0 *= scale;
-      t1 *= scale;
-      t2 *= scale;
-      z0 *= scale;
-      z1 *= scale;
-      z2 *= scale;
-    }
+    const T ks = p.ks_over_kn * p.kn_per_meff * m_eff;
+    T t0 = -ks * z0, t1 = -ks * z1, t2 = -ks * z2;
+    const T limit = p.mu * Abs(fn);
+    const T tt = t0 * t0 + t1 * t1 + t2 * t2;
+    // Sliding (|F_t| > mu |F_n|): the force is cut to the Coulomb limit and the spring to the length
+    // that holds exactly that force (zeta = -F_t / k_s), i.e. both scaled by the same factor; a
+    // sticking contact is scaled by exactly 1.
+    const T scale = Select(tt > limit * limit, limit / Sqrt(tt), simd::Splat<T>(1.0));
+    t0 *= scale;
+    t1 *= scale;
+    t2 *= scale;
+    z0 *= scale;
+    z1 *= scale;
+    z2 *= scale;
     zeta[0] = z0;
     zeta[1] = z1;
     zeta[2] = z2;

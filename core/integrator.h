@@ -8,6 +8,10 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include <omp.h>
 
 #include "core/force_compute.h"
 #include "core/particles.h"
@@ -22,11 +26,15 @@ class VelocityVerlet {
 
   // First half kick and drift; returns max |x - x_ref|^2. Plain restrict-qualified loops over the
   // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
+  // `work` (NeighborList::work_) splits the particles between threads as the force loop splits its
+  // rows, so that each thread drifts the particles whose forces it computes and kicks next: their
+  // cache lines stay in its core.
   template <bool kRotation>
-  double KickDrift(Particles& p, const std::vector<Vec3>& x_ref, int threads) const {
+  double KickDrift(Particles& p, const std::vector<Vec3>& x_ref, const std::vector<uint64_t>& work,
+                   int threads) const {
     const double h = 0.5 * dt_, dt = dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
-    const int64_t n = static_cast<int64_t>(p.size());
+    const size_t n = p.size();
     double* __restrict x = p.x.data()->data();
     double* __restrict v = p.v.data()->data();
     double* __restrict w = p.w.data()->data();
@@ -36,28 +44,38 @@ class VelocityVerlet {
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
     double max_d2 = 0.0;
-#pragma omp parallel for simd schedule(static) num_threads(threads) if (threads > 1) \
-    reduction(max : max_d2)
-    for (int64_t i = 0; i < n; ++i) {
-      const double hm = h * im[i];
-      const double v0 = v[3 * i] + hm * f[3 * i] + h * g0;
-      const double v1 = v[3 * i + 1] + hm * f[3 * i + 1] + h * g1;
-      const double v2 = v[3 * i + 2] + hm * f[3 * i + 2] + h * g2;
-      v[3 * i] = v0;
-      v[3 * i + 1] = v1;
-      v[3 * i + 2] = v2;
-      x[3 * i] += dt * v0;
-      x[3 * i + 1] += dt * v1;
-      x[3 * i + 2] += dt * v2;
-      if (kRotation) {
-        const double hi = h * ii[i];
-        w[3 * i] += hi * t[3 * i];
-        w[3 * i + 1] += hi * t[3 * i + 1];
-        w[3 * i + 2] += hi * t[3 * i + 2];
+#pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_d2)
+    {
+      size_t b = 0, e = n;
+      if (work.size() == n + 1) {
+        BalancedShare(work, n, omp_get_thread_num(), omp_get_num_threads(), &b, &e);
+      } else {  // no list yet
+        const size_t nt = omp_get_num_threads(), tn = omp_get_thread_num();
+        b = n * tn / nt;
+        e = n * (tn + 1) / nt;
       }
-      const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
-                   d2 = x[3 * i + 2] - xr[3 * i + 2];
-      max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
+#pragma omp simd reduction(max : max_d2)
+      for (size_t i = b; i < e; ++i) {
+        const double hm = h * im[i];
+        const double v0 = v[3 * i] + hm * f[3 * i] + h * g0;
+        const double v1 = v[3 * i + 1] + hm * f[3 * i + 1] + h * g1;
+        const double v2 = v[3 * i + 2] + hm * f[3 * i + 2] + h * g2;
+        v[3 * i] = v0;
+        v[3 * i + 1] = v1;
+        v[3 * i + 2] = v2;
+        x[3 * i] += dt * v0;
+        x[3 * i + 1] += dt * v1;
+        x[3 * i + 2] += dt * v2;
+        if (kRotation) {
+          const double hi = h * ii[i];
+          w[3 * i] += hi * t[3 * i];
+          w[3 * i + 1] += hi * t[3 * i + 1];
+          w[3 * i + 2] += hi * t[3 * i + 2];
+        }
+        const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
+                     d2 = x[3 * i + 2] - xr[3 * i + 2];
+        max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
+      }
     }
     return max_d2;
   }

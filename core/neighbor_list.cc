@@ -25,6 +25,11 @@ void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
     // such runs anyway, and clamped coordinates only cost extra distance tests.
     n_[a] = std::clamp(static_cast<int>((hi[a] - lo[a]) * inv_edge_) + 1, 1, 1024);
   }
+  int axes[3] = {0, 1, 2};  // by extent, smallest first; ties keep x, y, z
+  std::stable_sort(axes, axes + 3, [&](int a, int b) { return n_[a] < n_[b]; });
+  stride_[axes[0]] = 1;
+  stride_[axes[1]] = static_cast<size_t>(n_[axes[0]]);
+  stride_[axes[2]] = static_cast<size_t>(n_[axes[0]]) * n_[axes[1]];
   const size_t cells = static_cast<size_t>(n_[0]) * n_[1] * n_[2];
   cell_start.assign(cells + 1, 0);
   cell_of.resize(n);
@@ -116,11 +121,7 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
   }
 
   start_.assign(n + 1, 0);
-  max_row_ = 0;
-  for (size_t i = 0; i < n; ++i) {
-    start_[i + 1] = start_[i] + count[i];
-    max_row_ = std::max(max_row_, count[i]);
-  }
+  for (size_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
   j_.resize(start_[n]);
   {
     size_t offset = 0;
@@ -128,6 +129,11 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
       std::copy(cols[t].begin(), cols[t].end(), j_.begin() + offset);
       offset += cols[t].size();
     }
+  }
+  reach_.assign(n + 1, 0);
+  for (size_t i = 0; i < n; ++i) {  // rows are sorted: a row's last column is its largest
+    reach_[i + 1] =
+        start_[i + 1] > start_[i] ? std::max(reach_[i], j_[start_[i + 1] - 1] + 1) : reach_[i];
   }
 
   // Pairs touching now: counted for the thread split (work_), and with history they get their
@@ -164,7 +170,7 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
   }
   work_.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i)
-    work_[i + 1] = work_[i] + 1 + count[i] + kTouchingWeight * touch_count[i];
+    work_[i + 1] = work_[i] + kRowWeight + count[i] + kTouchingWeight * touch_count[i];
   x_ref_ = p.x;
   ++builds_;
 }

@@ -22,18 +22,25 @@ class CellGrid {
   int ny() const { return n_[1]; }
   int nz() const { return n_[2]; }
   int CellCoord(double value, int axis) const;
+  // Cells are numbered with the axis of largest extent varying slowest and that of smallest extent
+  // fastest. Particles sorted by cell then find their neighbours (the 3 x 3 x 3 cells around theirs)
+  // within two of the thinnest slabs of the grid: for a tumbler bed, slabs across the rotation axis
+  // rather than horizontal ones through the whole wide bottom, 2-3 times fewer particles, so that
+  // on a large bed the slab ahead of a particle stays in its core's L2 cache.
   size_t CellIndex(int ix, int iy, int iz) const {
-    return (static_cast<size_t>(iz) * n_[1] + iy) * n_[0] + ix;
+    return static_cast<size_t>(ix) * stride_[0] + static_cast<size_t>(iy) * stride_[1] +
+           static_cast<size_t>(iz) * stride_[2];
   }
 
   std::vector<uint32_t> cell_start;  // cells + 1
-  std::vector<uint32_t> order;       // particle indices sorted by cell (z-major), stable
+  std::vector<uint32_t> order;       // particle indices sorted by cell (see CellIndex), stable
   std::vector<uint32_t> cell_of;     // cell of each particle
 
  private:
   double lo_[3] = {0, 0, 0};
   double inv_edge_ = 1.0;
   int n_[3] = {1, 1, 1};
+  size_t stride_[3] = {1, 1, 1};
 };
 
 class NeighborList {
@@ -69,11 +76,15 @@ class NeighborList {
   // pair's history when its flag goes from 1 to 0 (separation), so it never has to read the 24-byte
   // history of the many listed pairs that are apart.
   std::vector<uint8_t> touching_;
-  uint32_t max_row_ = 0;  // longest row, for the force loop's per-row scratch
-  // Prefix sums (n + 1) of the estimated force-loop cost of each row at the build: one unit per row,
-  // one per listed pair, kTouchingWeight more per touching pair (the contact law costs about that
-  // many distance tests). The force loop splits rows between threads by it.
+  // reach_[i] (n + 1): one past the largest column of rows 0 .. i-1. A thread whose rows start at i
+  // receives reactions from the threads below it on [i, reach_[i]) only; its rows from reach_[i]
+  // on are complete as soon as its own pass is.
+  std::vector<uint32_t> reach_;
+  // Prefix sums (n + 1) of the estimated force-loop cost of each row at the build: kRowWeight per
+  // row (its setup and closing kick), one per listed pair (the distance test), kTouchingWeight more
+  // per touching pair (the contact law). The force loop splits rows between threads by it.
   std::vector<uint64_t> work_;
+  static constexpr uint64_t kRowWeight = 2;
   static constexpr uint64_t kTouchingWeight = 8;
   // Adds `extra[i]` units to row i's cost (wall contacts, which the same thread evaluates after its
   // pair rows) and recomputes work_.

@@ -104,7 +104,7 @@ void World::Step() {
 template <bool kFriction>
 void World::StepImpl() {
   if (!ready_) Prepare();
-  const double d2 = integrator_.KickDrift<kFriction>(p_, list_.reference_positions(),
+  const double d2 = integrator_.KickDrift<kFriction>(p_, list_.reference_positions(), list_.work_,
                                                      config_.threads);
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
