@@ -2,10 +2,12 @@
 // pair of a random dense packing tested directly and, if touching, given to the scalar contact law
 // with its own history, forces and torques summed pair by pair. Over several calls (histories carried,
 // contacts made and broken) and for 1, 2 and 3 threads, which exercises the per-thread buffers, the
-// flags that replace the barrier and the rows finished early (NeighborList::reach_).
+// flags that replace the barrier and the rows finished early (NeighborList::reach_). Also the
+// parallel build of the rough-wall candidates.
 #include <array>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <random>
 #include <utility>
 
@@ -14,6 +16,8 @@
 #include "core/contact_law.h"
 #include "core/force_compute.h"
 #include "core/neighbor_list.h"
+#include "core/rough_wall.h"
+#include "core/rough_wall_contacts.h"
 #include "core/scene_setup.h"
 #include "core/simd.h"
 
@@ -189,6 +193,45 @@ TEST(PairForceTest, CellOrderRunsAlongTheLongestAxis) {
     ASSERT_LE(g.CellCoord(x[a][0], 0), g.CellCoord(x[b][0], 0)) << k;
     if (g.CellCoord(x[a][0], 0) == g.CellCoord(x[b][0], 0)) {
       ASSERT_LE(g.CellCoord(x[a][1], 1), g.CellCoord(x[b][1], 1)) << k;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace dem
+
+namespace dem {
+namespace {
+
+// The rough-wall candidate lists, built in thread blocks, are those of a brute-force search over
+// every wall sphere, and the same for 1, 2 and 3 threads.
+TEST(RoughWallContactsTest, ParallelBuildMatchesBruteForceForAnyThreadCount) {
+  const double R = 0.03, dw = 0.002, d = 0.003, skin = 0.0006;
+  auto wall = std::make_shared<RoughWall>(GenerateRoughWallCentres(R + 0.5 * dw, dw, 7), dw,
+                                          0.5 * d + 0.5 * dw + skin);
+  std::mt19937_64 rng(9);
+  Particles p;
+  for (int k = 0; k < 3000; ++k) {  // a shell near the wall and some interior
+    Vec3 u(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5);
+    const double r = (R - 0.5 * d) * (k % 4 == 0 ? Uniform01(rng) : 0.9 + 0.1 * Uniform01(rng));
+    p.Add(r * u.normalized(), Vec3::Zero(), Vec3::Zero(), d, 2500.0);
+  }
+  const double theta = 0.3;
+  std::vector<uint32_t> expected_particles;
+  std::vector<uint32_t> expected_count(p.size(), 0);
+  for (uint32_t i = 0; i < p.size(); ++i) {
+    const Vec3 xt = RotateX(p.x[i], std::cos(theta), -std::sin(theta));
+    const double reach = 0.5 * d + 0.5 * dw + skin;
+    for (const Vec3& c : wall->centres()) expected_count[i] += (xt - c).norm() <= reach;
+    if (expected_count[i] > 0) expected_particles.push_back(i);
+  }
+  ASSERT_GT(expected_particles.size(), 300u);
+  for (int threads : {1, 2, 3}) {
+    RoughWallContacts contacts(wall, R, skin, true);
+    contacts.Build(p, theta, {}, threads);
+    EXPECT_EQ(contacts.particles(), expected_particles) << threads;
+    for (uint32_t i = 0; i < p.size(); ++i) {
+      ASSERT_EQ(contacts.candidates(i), expected_count[i]) << threads << " " << i;
     }
   }
 }
