@@ -67,10 +67,10 @@ class PairForceCompute {
  public:
   // Sets p.f and p.torque to the pair forces (the previous values are discarded) and returns the
   // largest overlap / (r_i + r_j) among touching pairs. Then, still inside the parallel region and
-  // once the pair forces of its rows are complete, each thread calls `rows_done(begin, end,
-  // &max_ratio)` on its own rows [begin, end): the caller adds there what only touches those
-  // particles (wall contacts, the closing half kick) while they are in cache, without another fork
-  // and join.
+  // as soon as the pair forces of some of its rows are complete, each thread calls
+  // `rows_done(begin, end, &max_ratio)` on them, twice (two ranges that together cover its rows): the
+  // caller adds there what only touches those particles (wall contacts, the closing half kick) while
+  // they are in cache, without another fork and join.
   template <class Evaluator, class RowsDone>
   double Compute(const Evaluator& eval, NeighborList& list, Particles& p, int threads,
                  RowsDone&& rows_done);
