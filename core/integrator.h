@@ -8,6 +8,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cassert>
 #include <cstdint>
 #include <vector>
 
@@ -43,17 +44,12 @@ class VelocityVerlet {
     const double* __restrict xr = x_ref.data()->data();
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
+    assert(work.size() == n + 1);  // World builds the list before the first step
     double max_d2 = 0.0;
 #pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_d2)
     {
-      size_t b = 0, e = n;
-      if (work.size() == n + 1) {
-        BalancedShare(work, n, omp_get_thread_num(), omp_get_num_threads(), &b, &e);
-      } else {  // no list yet
-        const size_t nt = omp_get_num_threads(), tn = omp_get_thread_num();
-        b = n * tn / nt;
-        e = n * (tn + 1) / nt;
-      }
+      size_t b, e;
+      BalancedShare(work, n, omp_get_thread_num(), omp_get_num_threads(), &b, &e);
 #pragma omp simd reduction(max : max_d2)
       for (size_t i = b; i < e; ++i) {
         const double hm = h * im[i];
