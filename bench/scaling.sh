@@ -3,11 +3,17 @@
 # steps between neighbour-list builds and touching pairs, from 2,000 to 500,000 bed particles, smooth
 # and rough (d_w = d / 2, the ratio of bench-4mm-rough2), on 1 and 2 threads. The tumbler is the
 # SPEC's (R = 0.07 m, fill 0.3, 15 rpm); the count is set by d. Each row is one dem_step_bench
-# process (bench/step_bench.cc: settled bed, cached per d, then rotating at dt = tc/50).
+# process (bench/step_bench.cc: settled bed, cached per d; rotated for SPIN seconds at tc/10,
+# cached per d and wall; then timed rotating at dt = tc/50).
 #
 # Usage: bench/scaling.sh [WORK_DIR]   (env: DS = diameters in m, THREADS = "1 2",
-#        BUDGET = timed particle-steps per row, default 4e8)
-# Settling the 1 mm bed (490,000 particles) takes about 6 minutes on 2 cores the first time.
+#        BUDGET = timed particle-steps per row, default 4e8, SPIN = spin-up in s, default 0.2)
+# Every size is timed in the same state: the wall has turned 18 degrees (0.2 s at 15 rpm), past
+# the dilation wave of the impulsive start (which halves the contacts of a bed for some
+# milliseconds) and before the first avalanche. A run from rest would time a small bed through
+# that wave and a large one, whose run covers a shorter time, before it.
+# The first time, settling the 1 mm bed (490,000 particles) takes about 6 minutes on 2 cores and
+# each of its spin-ups about 10.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/build/scaling}
@@ -26,7 +32,7 @@ for d in $ds; do
   for rough in 0 $(/usr/bin/python3 -c "print($d / 2)"); do
     for t in $threads; do
       "$bin" --d "$d" --roughness "$rough" --threads "$t" --steps "$steps" --warm-steps 200 \
-        --cache "$work" 2>>"$work/settle.log" | tee -a "$out"
+        --spin-up "${SPIN:-0.2}" --cache "$work" 2>>"$work/settle.log" | tee -a "$out"
     done
   done
 done

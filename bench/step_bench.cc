@@ -3,7 +3,8 @@
 // memory it reports is that configuration's alone.
 //
 //   dem_step_bench --d 0.001 --roughness 0.0005 --threads 2 --steps 400 --cache DIR
-//   (--theta: wall angle of a cached state made elsewhere, e.g. from a job's /particles)
+//   (--theta: wall angle of a cached state made elsewhere, e.g. from a job's /particles;
+//    --spin-up S: first rotate the settled bed for S seconds at tc/10, cached per wall, see SpinUp)
 //
 // The bed is placed as a job places it (core/scene_setup.h) and settled at the reference stiffness
 // (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same springs, so
@@ -45,6 +46,7 @@ struct Args {
   long steps = 2000, warm_steps = 1000;
   double skin_fraction = 0.2;
   double theta = 0.0;  // wall angle of the cached state, rad
+  double spin_up = 0.0;  // s of rotation at tc/10 before the timed run (cached)
   int reorder_every = 10;
   std::string cache = ".";
   uint64_t seed = 1;
@@ -63,6 +65,8 @@ long ReadStatusKb(const char* key) {
 struct State {
   std::vector<Vec3> x, v;
   std::vector<double> diameter;
+  std::vector<Vec3> w;  // empty: at rest (a settled bed)
+  double theta = 0.0;   // wall angle, rad
 };
 
 bool Load(const std::string& path, State* s) {
@@ -76,7 +80,17 @@ bool Load(const std::string& path, State* s) {
   in.read(reinterpret_cast<char*>(s->x.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
   in.read(reinterpret_cast<char*>(s->v.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
   in.read(reinterpret_cast<char*>(s->diameter.data()), static_cast<std::streamsize>(n * sizeof(double)));
-  return static_cast<bool>(in);
+  if (!in) return false;
+  // A spun-up state goes on with the spins and the wall angle.
+  std::vector<Vec3> w(n);
+  double theta = 0.0;
+  in.read(reinterpret_cast<char*>(w.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+  in.read(reinterpret_cast<char*>(&theta), sizeof theta);
+  if (in) {
+    s->w.swap(w);
+    s->theta = theta;
+  }
+  return true;
 }
 
 void Save(const std::string& path, const State& s) {
@@ -89,6 +103,10 @@ void Save(const std::string& path, const State& s) {
     out.write(reinterpret_cast<const char*>(s.v.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
     out.write(reinterpret_cast<const char*>(s.diameter.data()),
               static_cast<std::streamsize>(n * sizeof(double)));
+    if (!s.w.empty()) {
+      out.write(reinterpret_cast<const char*>(s.w.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+      out.write(reinterpret_cast<const char*>(&s.theta), sizeof s.theta);
+    }
   }
   std::rename(tmp.c_str(), path.c_str());
 }
@@ -100,6 +118,25 @@ dem::WorldConfig Config(const Args& a, double dt_fraction) {
   wc.threads = a.threads;
   wc.reorder_every = a.reorder_every;
   return wc;
+}
+
+// The particles of `world` by id; with `moving`, also their spins and the wall angle.
+State Snapshot(const dem::World& world, bool moving) {
+  State s;
+  const dem::Particles& p = world.particles();
+  s.x.resize(p.size());
+  s.v.resize(p.size());
+  s.diameter.resize(p.size());
+  if (moving) s.w.resize(p.size());
+  for (size_t k = 0; k < p.size(); ++k) {
+    const size_t i = static_cast<size_t>(p.id[k]);
+    s.x[i] = p.x[k];
+    s.v[i] = p.v[k];
+    s.diameter[i] = 2.0 * p.radius[k];
+    if (moving) s.w[i] = p.w[k];
+  }
+  s.theta = world.tumbler_angle();
+  return s;
 }
 
 State Settle(const Args& a, const dem::SimConfig& c, int64_t n) {
@@ -123,18 +160,46 @@ State Settle(const Args& a, const dem::SimConfig& c, int64_t n) {
   std::cerr << "settled " << n << " particles in " << world.time() << " s simulated, "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
             << " s wall\n";
-  State s;
-  const dem::Particles& p = world.particles();
-  s.x.resize(p.size());
-  s.v.resize(p.size());
-  s.diameter.resize(p.size());
-  for (size_t k = 0; k < p.size(); ++k) {
-    const size_t i = static_cast<size_t>(p.id[k]);
-    s.x[i] = p.x[k];
-    s.v[i] = p.v[k];
-    s.diameter[i] = 2.0 * p.radius[k];
+  return Snapshot(world, false);
+}
+
+std::shared_ptr<dem::RoughWall> MakeWall(const Args& a, const dem::SimConfig& c, double skin) {
+  if (a.roughness <= 0.0) return nullptr;
+  return std::make_shared<dem::RoughWall>(
+      dem::GenerateRoughWallCentres(c.tumbler_radius + 0.5 * a.roughness, a.roughness,
+                                    a.seed ^ 0x9E3779B97F4A7C15ull),
+      a.roughness, 0.5 * 1.05 * a.d + 0.5 * a.roughness + skin);
+}
+
+// Fills `world` with the particles of `s` inside the tumbler of `a` (its wall, speed and angle).
+void Populate(const Args& a, const dem::SimConfig& c, const State& s,
+              std::shared_ptr<dem::RoughWall> wall, dem::World* world) {
+  for (size_t k = 0; k < s.x.size(); ++k) {
+    world->AddParticle(s.x[k], s.v[k], s.diameter[k], s.w.empty() ? Vec3::Zero() : s.w[k]);
   }
-  return s;
+  if (wall) {
+    world->SetRoughWall(wall, c.tumbler_radius);
+  } else {
+    world->SetSmoothWall(c.tumbler_radius);
+  }
+  world->SetTumblerAngularVelocity(a.rpm * 2.0 * dem::kPi / 60.0);
+  world->SetTumblerAngle(s.w.empty() ? a.theta : s.theta);
+}
+
+// The settled bed rotated for a.spin_up seconds at the coarse step tc/10 (same springs): the
+// impulsive start of the wall sends a dilation wave through the bed that halves the contacts for
+// some milliseconds, and a timed run from rest would average over it (fewer contacts, faster) for
+// a small bed and not for a large one, whose run covers a shorter time.
+State SpinUp(const Args& a, const dem::SimConfig& c, const State& settled) {
+  const dem::WorldConfig wc = Config(a, 10.0);
+  dem::World world(wc);
+  Populate(a, c, settled, MakeWall(a, c, wc.skin), &world);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (world.time() < a.spin_up) world.Run(100);
+  std::cerr << "spun up " << settled.x.size() << " particles for " << world.time() << " s, "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
+            << " s wall\n";
+  return Snapshot(world, true);
 }
 
 }  // namespace
@@ -153,6 +218,7 @@ int main(int argc, char** argv) {
     else if (key == "--warm-steps") a.warm_steps = std::atol(val);
     else if (key == "--skin-fraction") a.skin_fraction = std::atof(val);
     else if (key == "--theta") a.theta = std::atof(val);
+    else if (key == "--spin-up") a.spin_up = std::atof(val);
     else if (key == "--reorder-every") a.reorder_every = std::atoi(val);
     else if (key == "--cache") a.cache = val;
     else if (key == "--seed") a.seed = std::strtoull(val, nullptr, 10);
@@ -174,15 +240,20 @@ int main(int argc, char** argv) {
     Save(key.str(), state);
   }
 
-  std::shared_ptr<dem::RoughWall> wall;
-  const double d_max = 1.05 * a.d;
-  const dem::WorldConfig wc = Config(a, 50.0);
-  if (a.roughness > 0.0) {
-    wall = std::make_shared<dem::RoughWall>(
-        dem::GenerateRoughWallCentres(c.tumbler_radius + 0.5 * a.roughness, a.roughness,
-                                      a.seed ^ 0x9E3779B97F4A7C15ull),
-        a.roughness, 0.5 * d_max + 0.5 * a.roughness + wc.skin);
+  if (a.spin_up > 0.0) {
+    std::ostringstream spun;
+    spun << a.cache << "/spun_d" << a.d << "_f" << a.fill << "_s" << a.seed << "_w" << a.roughness
+         << "_rpm" << a.rpm << "_t" << a.spin_up << ".bin";
+    State moving;
+    if (!Load(spun.str(), &moving) || moving.w.empty()) {
+      moving = SpinUp(a, c, state);
+      Save(spun.str(), moving);
+    }
+    state = std::move(moving);
   }
+
+  const dem::WorldConfig wc = Config(a, 50.0);
+  std::shared_ptr<dem::RoughWall> wall = MakeWall(a, c, wc.skin);
   malloc_trim(0);
   {
     std::ofstream clear("/proc/self/clear_refs");
@@ -191,15 +262,8 @@ int main(int argc, char** argv) {
   const long rss0 = ReadStatusKb("VmRSS:");
 
   dem::World world(wc);
-  for (size_t k = 0; k < state.x.size(); ++k) world.AddParticle(state.x[k], state.v[k], state.diameter[k]);
+  Populate(a, c, state, wall, &world);
   state = State();
-  if (wall) {
-    world.SetRoughWall(wall, c.tumbler_radius);
-  } else {
-    world.SetSmoothWall(c.tumbler_radius);
-  }
-  world.SetTumblerAngularVelocity(a.rpm * 2.0 * dem::kPi / 60.0);
-  world.SetTumblerAngle(a.theta);
   world.Run(a.warm_steps);
   const int64_t builds0 = world.list_builds();
   const auto t0 = std::chrono::steady_clock::now();
@@ -209,17 +273,26 @@ int main(int argc, char** argv) {
   const long hwm = ReadStatusKb("VmHWM:");
 
   const auto touching = world.TouchingPairs().size();
+  // A fingerprint of the final state (positions, velocities and spins by id, bit for bit), to check
+  // that a change to the engine leaves the trajectory as it was: same arguments, same hash.
+  const State end = Snapshot(world, true);
+  uint64_t hash = 1469598103934665603ull;  // FNV-1a
+  for (const std::vector<Vec3>* a3 : {&end.x, &end.v, &end.w}) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(a3->data());
+    for (size_t k = 0; k < a3->size() * sizeof(Vec3); ++k) hash = (hash ^ bytes[k]) * 1099511628211ull;
+  }
   std::printf(
       "{\"n_bed\": %lld, \"n_wall\": %zu, \"d\": %g, \"roughness\": %g, \"threads\": %d, "
       "\"steps\": %ld, \"seconds\": %.4f, \"particle_steps_per_s\": %.4g, \"list_builds\": %lld, "
       "\"steps_per_build\": %.1f, \"list_pairs_per_particle\": %.3f, "
       "\"contacts_per_particle\": %.3f, \"peak_rss_above_base_bytes_per_particle\": %.1f, "
-      "\"max_overlap_ratio\": %.4f}\n",
+      "\"max_overlap_ratio\": %.4f, \"state_hash\": \"%016llx\"}\n",
       static_cast<long long>(n), world.wall_particle_count(), a.d, a.roughness, world.threads(),
       a.steps, secs, static_cast<double>(n) * static_cast<double>(a.steps) / secs,
       static_cast<long long>(builds), builds > 0 ? static_cast<double>(a.steps) / builds : 0.0,
       static_cast<double>(world.neighbor_list().pair_count()) / static_cast<double>(n),
       static_cast<double>(touching) / static_cast<double>(n),
-      1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n), world.TakeMaxOverlapRatio());
+      1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n), world.TakeMaxOverlapRatio(),
+      static_cast<unsigned long long>(hash));
   return 0;
 }

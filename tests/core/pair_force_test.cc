@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <memory>
 #include <random>
 #include <utility>
@@ -151,6 +152,53 @@ TEST(PairForceTest, BlockedSimdLoopMatchesDirectSumForAnyThreadCount) {
       }
     }
     EXPECT_GT(touching, 1000u) << "the packing should be dense";
+  }
+}
+
+// rows_done is called once on every row, and only when the row's pair forces are complete (its own
+// thread's pass, and the reactions of lower threads where they reach): what it sees is the final
+// force, for any thread count.
+TEST(PairForceTest, RowsDoneSeesEachRowOnceWithItsFinalForce) {
+  const ContactParams c = TestParams();
+  for (int threads : {1, 2, 3}) {
+    std::mt19937_64 rng(8);
+    Particles p;
+    const double box = 0.02;
+    for (int k = 0; k < 1500; ++k) {
+      p.Add(Vec3(box * Uniform01(rng), box * Uniform01(rng), 0.5 * box * Uniform01(rng)),
+            Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5),
+            Vec3(200.0 * (Uniform01(rng) - 0.5), 0.0, 0.0), 0.0015 * (0.8 + 0.4 * Uniform01(rng)),
+            2500.0);
+    }
+    CellGrid grid;  // sorted by cell, as World keeps them, so that most rows are reached by no
+    grid.Bin(p.x, 0.0024);  // lower thread
+    p.Permute(grid.order);
+    NeighborList list(0.0006, true);
+    list.Build(p, {}, threads);
+    PairForceCompute pairs;
+    const LinearSpringDashpot<true> eval{c, 2e-6};
+    std::vector<int> calls_on(p.size(), 0);
+    std::vector<Vec3> seen_f(p.size()), seen_t(p.size());
+    std::mutex mu;
+    int ranges = 0;
+    pairs.Compute(eval, list, p, threads, [&](size_t b, size_t e, double*) {
+      std::lock_guard<std::mutex> lock(mu);
+      ++ranges;
+      for (size_t k = b; k < e; ++k) {
+        ++calls_on[k];
+        seen_f[k] = p.f[k];
+        seen_t[k] = p.torque[k];
+      }
+    });
+    size_t loaded = 0;
+    for (size_t k = 0; k < p.size(); ++k) {
+      ASSERT_EQ(calls_on[k], 1) << threads << " " << k;
+      ASSERT_EQ(seen_f[k], p.f[k]) << threads << " " << k;
+      ASSERT_EQ(seen_t[k], p.torque[k]) << threads << " " << k;
+      loaded += p.f[k].squaredNorm() > 0.0;
+    }
+    EXPECT_GT(loaded, p.size() / 2) << "most particles should touch another";
+    EXPECT_EQ(ranges, 2 * threads);
   }
 }
 
