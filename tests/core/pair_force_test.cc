@@ -115,19 +115,26 @@ Reference DirectForces(const Particles& p, const ContactParams& c, double dt,
   return r;
 }
 
+// `count` spheres of diameter 1.2 to 1.8 mm at random in a 20 x 20 x 10 mm box (dense: most touch
+// several others), with random velocities and spins.
+Particles RandomDenseBox(uint64_t seed, int count) {
+  std::mt19937_64 rng(seed);
+  Particles p;
+  const double box = 0.02;
+  for (int k = 0; k < count; ++k) {
+    p.Add(Vec3(box * Uniform01(rng), box * Uniform01(rng), 0.5 * box * Uniform01(rng)),
+          Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5),
+          Vec3(200.0 * (Uniform01(rng) - 0.5), 200.0 * (Uniform01(rng) - 0.5), 0.0),
+          0.0015 * (0.8 + 0.4 * Uniform01(rng)), 2500.0);
+  }
+  return p;
+}
+
 TEST(PairForceTest, BlockedSimdLoopMatchesDirectSumForAnyThreadCount) {
   const ContactParams c = TestParams();
   const double dt = 2e-6;
   for (int threads : {1, 2, 3}) {
-    std::mt19937_64 rng(5);
-    Particles p;
-    const double box = 0.02;
-    for (int k = 0; k < 1200; ++k) {
-      p.Add(Vec3(box * Uniform01(rng), box * Uniform01(rng), 0.5 * box * Uniform01(rng)),
-            Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5),
-            Vec3(200.0 * (Uniform01(rng) - 0.5), 200.0 * (Uniform01(rng) - 0.5), 0.0),
-            0.0015 * (0.8 + 0.4 * Uniform01(rng)), 2500.0);
-    }
+    Particles p = RandomDenseBox(5, 1200);
     NeighborList list(0.0006, true);
     list.Build(p, {}, threads);
     PairForceCompute pairs;
@@ -161,15 +168,7 @@ TEST(PairForceTest, BlockedSimdLoopMatchesDirectSumForAnyThreadCount) {
 TEST(PairForceTest, RowsDoneSeesEachRowOnceWithItsFinalForce) {
   const ContactParams c = TestParams();
   for (int threads : {1, 2, 3}) {
-    std::mt19937_64 rng(8);
-    Particles p;
-    const double box = 0.02;
-    for (int k = 0; k < 1500; ++k) {
-      p.Add(Vec3(box * Uniform01(rng), box * Uniform01(rng), 0.5 * box * Uniform01(rng)),
-            Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5),
-            Vec3(200.0 * (Uniform01(rng) - 0.5), 0.0, 0.0), 0.0015 * (0.8 + 0.4 * Uniform01(rng)),
-            2500.0);
-    }
+    Particles p = RandomDenseBox(8, 1500);
     CellGrid grid;  // sorted by cell, as World keeps them, so that most rows are reached by no
     grid.Bin(p.x, 0.0024);  // lower thread
     p.Permute(grid.order);
