@@ -7,7 +7,8 @@
 # cached per d and wall; then timed rotating at dt = tc/50).
 #
 # Usage: bench/scaling.sh [WORK_DIR]   (env: DS = diameters in m, THREADS = "1 2",
-#        BUDGET = timed particle-steps per row, default 4e8, SPIN = spin-up in s, default 0.2)
+#        BUDGET = timed particle-steps per row, default 4e8, SPIN = spin-up in s, default 0.2,
+#        HUGEPAGES = 1 (default): malloc on transparent huge pages, as deploy/demd.service runs demd)
 # Every size is timed in the same state: the wall has turned 18 degrees (0.2 s at 15 rpm), past
 # the dilation wave of the impulsive start (which halves the contacts of a bed for some
 # milliseconds) and before the first avalanche. A run from rest would time a small bed through
@@ -22,9 +23,10 @@ bin=${STEP_BENCH:-$root/build/bench/dem_step_bench}
 [ -x "$bin" ] || "$root/scripts/build" dem_step_bench
 ds=${DS:-"0.00625 0.004 0.002 0.00126 0.001"}
 threads=${THREADS:-"1 2"}
+if [ "${HUGEPAGES:-1}" = 1 ]; then export GLIBC_TUNABLES=glibc.malloc.hugetlb=1; fi
 out=$work/scaling.jsonl
 : > "$out"
-echo "CPU: $(lscpu | sed -n 's/^Model name: *//p' | head -1); $(nproc) cores; $(date -u +%F); commit $(git -C "$root" rev-parse --short HEAD)"
+echo "CPU: $(lscpu | sed -n 's/^Model name: *//p' | head -1); $(nproc) cores; $(date -u +%F); commit $(git -C "$root" rev-parse --short HEAD); GLIBC_TUNABLES=${GLIBC_TUNABLES:-}"
 for d in $ds; do
   # Enough timed steps for about BUDGET particle-steps, between 300 and 20,000.
   n=$(/usr/bin/python3 -c "print(round(0.3*4/3*3.14159265*0.07**3*0.6/(3.14159265/6*$d**3*1.0025)))")
