@@ -31,7 +31,9 @@ namespace dem {
 // [begin, end) of thread t's share of the rows, balanced by estimated work (`work` is the prefix sum
 // of per-row costs, NeighborList::work_) rather than by row count: the dense, immobile bottom of the
 // bed has several times more touching pairs per row than the loose flowing layer, and the rows are
-// sorted by height, so an even split by rows would leave one thread waiting at the barrier.
+// sorted by cell, so an even split by rows would leave one thread waiting for the other. The drift
+// (VelocityVerlet::KickDrift) splits the particles the same way, so each thread moves those whose
+// forces it computes.
 inline void BalancedShare(const std::vector<uint64_t>& work, size_t n, int t, int nt,
                           size_t* begin, size_t* end) {
   auto first_at = [&](int k) -> size_t {

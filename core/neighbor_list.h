@@ -25,8 +25,9 @@ class CellGrid {
   // Cells are numbered with the axis of largest extent varying slowest and that of smallest extent
   // fastest. Particles sorted by cell then find their neighbours (the 3 x 3 x 3 cells around theirs)
   // within two of the thinnest slabs of the grid: for a tumbler bed, slabs across the rotation axis
-  // rather than horizontal ones through the whole wide bottom, 2-3 times fewer particles, so that
-  // on a large bed the slab ahead of a particle stays in its core's L2 cache.
+  // rather than horizontal ones through the whole wide bottom, 2-3 times fewer particles (about 12%
+  // faster at 492,688 particles; thinner slabs still, by tiling the cells, gained nothing more:
+  // bench/RESULTS.md).
   size_t CellIndex(int ix, int iy, int iz) const {
     return static_cast<size_t>(ix) * stride_[0] + static_cast<size_t>(iy) * stride_[1] +
            static_cast<size_t>(iz) * stride_[2];
