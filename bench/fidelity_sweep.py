@@ -57,7 +57,7 @@ def spec_for(scene, args, seed=1, **over):
     return s
 
 
-# (collision time, dt fraction) of the presets, for ordering the queue only: core/fidelity.cc is the
+# (collision time, dt fraction) of the presets, for ordering the queue only: core/scene/fidelity.cc is the
 # source, and a stale copy here only changes the order in which jobs run.
 PRESET = {"FIDELITY_BALANCED": (1e-4, 10.0), "FIDELITY_FAST": (5e-4, 10.0)}
 

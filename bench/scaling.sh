@@ -8,7 +8,7 @@
 #
 # Usage: bench/scaling.sh [WORK_DIR]   (env: DS = diameters in m, THREADS = "1 2",
 #        BUDGET = timed particle-steps per row, default 4e8, SPIN = spin-up in s, default 0.2,
-#        HUGEPAGES = 1 (default): malloc on transparent huge pages, as deploy/demd.service runs demd)
+#        HUGEPAGES = 1 (default): malloc on transparent huge pages, as deploy/demd.service.in runs demd)
 # Every size is timed in the same state: the wall has turned 18 degrees (0.2 s at 15 rpm), past
 # the dilation wave of the impulsive start (which halves the contacts of a bed for some
 # milliseconds) and before the first avalanche. A run from rest would time a small bed through

@@ -6,7 +6,7 @@
 //   (--theta: wall angle of a cached state made elsewhere, e.g. from a job's /particles;
 //    --spin-up S: first rotate the settled bed for S seconds at tc/10, cached per wall, see SpinUp)
 //
-// The bed is placed as a job places it (core/scene_setup.h) and settled at the reference stiffness
+// The bed is placed as a job places it (core/scene/bed_placement.h) and settled at the reference stiffness
 // (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same springs, so
 // switching to tc/50 afterwards releases nothing, at a fifth of the settling cost. The settled state
 // is cached in DIR (key: d, fill, seed) and shared by the smooth and rough runs and by every thread
@@ -30,11 +30,12 @@
 #include <string>
 #include <vector>
 
-#include "core/rough_wall.h"
-#include "core/scene_setup.h"
-#include "core/sim_config.h"
-#include "core/species.h"
-#include "core/world.h"
+#include "core/engine/rough_wall.h"
+#include "core/scene/rough_wall_generator.h"
+#include "core/scene/bed_placement.h"
+#include "core/scene/sim_config.h"
+#include "core/engine/species.h"
+#include "core/engine/world.h"
 
 namespace {
 

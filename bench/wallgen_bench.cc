@@ -12,7 +12,8 @@
 #include <limits>
 #include <vector>
 
-#include "core/rough_wall.h"
+#include "core/engine/rough_wall.h"
+#include "core/scene/rough_wall_generator.h"
 
 namespace {
 

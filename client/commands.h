@@ -111,8 +111,9 @@ struct PlotOptions {
   std::string output_dir = ".";
 };
 // The script, the first that exists of: $DEMCTL_PLOT_SCRIPT; dem_plot.py next to the demctl
-// executable (where the build puts it); ../share/tumbler_dem/dem_plot.py from it; the source tree's
-// client/plot/dem_plot.py. Empty if none exists.
+// executable (where the build tree has it); ../share/tumbler_dem/dem_plot.py from it (where
+// `cmake --install` puts it). Empty if none exists. No path of the source tree is compiled in, so
+// an installed demctl works wherever the build tree went.
 std::string FindPlotScript();
 // The interpreter: $DEMCTL_PYTHON; else /usr/bin/python3, where Debian's python3-matplotlib and
 // python3-h5py (scripts/install-deps) are importable, when it exists; else python3 on PATH.

@@ -1,5 +1,5 @@
 // demctl: command-line client of the demd DEM simulation service. CLI11 wiring only; the commands
-// live in commands.cc so that tests can run them.
+// live in client/commands/ (one file per subcommand) so that tests can run them.
 #include <sys/ioctl.h>
 #include <unistd.h>
 
@@ -12,6 +12,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "client/commands.h"
+#include "common/version.h"
 #include "client/units.h"
 
 namespace {
@@ -82,6 +83,7 @@ int main(int argc, char** argv) {
   CLI::App app{"demctl: client of demd, the tumbler DEM simulation service.\n"
                "Lengths take m, cm, mm or um (bare number = m); times take s, ms or us (bare = s)."};
   app.name("demctl");
+  app.set_version_flag("--version", dem::VersionLine("demctl"), "print the version and git commit");
   app.require_subcommand(0, 1);  // none is reported below with demctl's own message
   app.fallthrough();  // global options may also come after the subcommand
   app.footer(dem::client::ExitCodeHelp());
@@ -148,6 +150,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     // CLI11's own codes are 100+; demctl promises 2 for every usage error.

@@ -6,7 +6,7 @@
 #include <string>
 #include <string_view>
 
-#include "core/status.h"
+#include "common/status.h"
 
 struct evp_md_ctx_st;
 

@@ -1,5 +1,8 @@
-# dem_core: the physics engine. Includes neither gRPC nor HDF5.
-file(GLOB DEM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-add_library(dem_core STATIC ${DEM_CORE_SOURCES})
-target_include_directories(dem_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dem_core PUBLIC Eigen3::Eigen spdlog::spdlog OpenMP::OpenMP_CXX Threads::Threads)
+# core/: the physics, in four libraries with one-way dependencies (docs/architecture.md):
+#   dem_engine <- dem_scene <- dem_analysis <- dem_run
+# Each links only the rooms below it; none includes gRPC, protobuf or HDF5. The layering test
+# (scripts/check-layering, run by ctest) also checks the #include lines against this order.
+add_subdirectory(engine)
+add_subdirectory(scene)
+add_subdirectory(analysis)
+add_subdirectory(run)

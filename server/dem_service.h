@@ -7,7 +7,7 @@
 
 #include <grpcpp/grpcpp.h>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "dem/v1/dem.grpc.pb.h"
 #include "server/job_queue.h"
 

@@ -6,7 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "core/run.h"
+#include "core/run/run_simulation.h"
 #include "server/job_runner.h"
 
 namespace dem {

@@ -15,8 +15,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/sim_config.h"
-#include "core/status.h"
+#include "core/scene/sim_config.h"
+#include "common/status.h"
 #include "dem/v1/dem.pb.h"
 #include "server/job_store.h"
 #include "server/spec_validation.h"

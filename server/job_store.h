@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "dem/v1/dem.pb.h"
 
 struct sqlite3;

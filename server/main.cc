@@ -16,6 +16,7 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include "common/version.h"
 #include "server/dem_service.h"
 #include "server/job_queue.h"
 #include "server/job_runner.h"
@@ -147,6 +148,7 @@ int main(int argc, char** argv) {
   }
 #endif
   CLI::App app{"demd: tumbler DEM server"};
+  app.set_version_flag("--version", dem::VersionLine("demd"), "Print the version and git commit");
   app.require_subcommand(1);
 
   CLI::App* serve = app.add_subcommand("serve", "Queue jobs and run them on worker threads, over gRPC");

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <string>
 
-#include "core/fidelity.h"
+#include "core/scene/fidelity.h"
 
 namespace dem {
 namespace {
@@ -198,7 +198,7 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   c.packing = opt("packing", spec.has_packing(), spec.packing(), 0.6, {0.3, 0.74});
   c.polydispersity = opt("polydispersity", spec.has_polydispersity(), spec.polydispersity(), 0.05,
                          {0.0, 0.2});
-  // A preset's collision time is capped at the scene's stable limit (core/fidelity.h); an explicit
+  // A preset's collision time is capped at the scene's stable limit (core/scene/fidelity.h); an explicit
   // collision_time is taken as given and checked below.
   if (!spec.has_collision_time() && v.status().ok())
     c.collision_time = PresetSetting(preset, c).collision_time;
@@ -227,7 +227,7 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   if (!v.status().ok()) return v.status();
 
   // Numerics the ranges alone do not catch: refused here, with the nearest stable setting, rather
-  // than queued to be stopped by a guard (core/fidelity.h).
+  // than queued to be stopped by a guard (core/scene/fidelity.h).
   if (limits.check_fidelity) {
     if (Status f = CheckFidelity(c); !f.ok()) return f;
   }

@@ -3,7 +3,7 @@ include(GoogleTest)
 file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
 if(CORE_TEST_SOURCES)
   add_executable(dem_core_tests ${CORE_TEST_SOURCES})
-  target_link_libraries(dem_core_tests PRIVATE dem_core GTest::gtest_main)
+  target_link_libraries(dem_core_tests PRIVATE dem_run GTest::gtest_main)
   gtest_discover_tests(dem_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
 # Service tests (validation, store, queue, handler, end to end): tests/server/*.cc
@@ -24,3 +24,8 @@ if(CLIENT_TEST_SOURCES AND TARGET dem_client)
   target_link_libraries(dem_client_tests PRIVATE dem_client GTest::gtest_main)
   gtest_discover_tests(dem_client_tests DISCOVERY_TIMEOUT 60)
 endif()
+# The #include lines against the one-way layering of core/ (scripts/check-layering).
+add_test(NAME layering COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layering ${PROJECT_SOURCE_DIR})
+# `cmake --install` into a fresh prefix; the installed demd and demctl (plot included) alone.
+add_test(NAME install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

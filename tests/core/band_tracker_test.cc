@@ -1,8 +1,8 @@
-// Band deformation (core/band_tracker.h): the compacity of a lattice band of known solid fraction,
+// Band deformation (core/analysis/band_tracker.h): the compacity of a lattice band of known solid fraction,
 // zero outside the band; a prescribed axial displacement (uniform, then sheared with depth) moves the
 // band's centroid by that displacement, with the particle arrays permuted in between; the choice of
 // the snapshot after n circulations, its fallbacks, the horizon and the memory bound.
-#include "core/band_tracker.h"
+#include "core/analysis/band_tracker.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/sim_config.h"
+#include "core/scene/sim_config.h"
 
 namespace dem {
 namespace {

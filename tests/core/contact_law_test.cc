@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include "core/collision_probe.h"
-#include "core/rough_wall.h"
-#include "core/sim_config.h"
-#include "core/world.h"
+#include "core/run/collision_probe.h"
+#include "core/engine/rough_wall.h"
+#include "core/scene/sim_config.h"
+#include "core/engine/world.h"
 
 namespace dem {
 namespace {
@@ -37,7 +37,7 @@ struct Collision {
   double duration;
 };
 
-// Through the same probe RunSimulation uses before a job's first step (core/collision_probe.h).
+// Through the same probe RunSimulation uses before a job's first step (core/run/collision_probe.h).
 Collision HeadOnPair(double d1, double d2, double dt_fraction) {
   const ProbedCollision c = ProbeHeadOnCollision(NoGravity(dt_fraction).species, d1, d2,
                                                  kTc / dt_fraction);
@@ -78,7 +78,7 @@ TEST(ContactLawTest, CoarseStepMissesRestitution) {
   EXPECT_GT(coarser.restitution, 1.0);
   EXPECT_LT(std::abs(fine.max_restitution - kE), 0.05 * kE);
   EXPECT_LT(std::abs(fine.restitution - kE), 0.005 * kE);
-  // The step of the balanced and fast presets (tc/10, core/fidelity.cc): e = 0.870 on average over
+  // The step of the balanced and fast presets (tc/10, core/scene/fidelity.cc): e = 0.870 on average over
   // the contact phases, 0.896 at the worst, and the contact lasts tc within 1.5%.
   EXPECT_LT(std::abs(fine.max_restitution - kE), 0.035 * kE);
   EXPECT_NEAR(fine.duration, kTc, 0.015 * kTc);

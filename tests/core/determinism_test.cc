@@ -6,10 +6,10 @@
 
 #include <gtest/gtest.h>
 
-#include "core/run.h"
-#include "core/scene_setup.h"
-#include "core/sim_config.h"
-#include "core/world.h"
+#include "core/run/run_simulation.h"
+#include "core/scene/bed_placement.h"
+#include "core/scene/sim_config.h"
+#include "core/engine/world.h"
 
 namespace dem {
 namespace {

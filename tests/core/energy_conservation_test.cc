@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/scene_setup.h"
-#include "core/world.h"
+#include "core/scene/bed_placement.h"
+#include "core/engine/world.h"
 
 namespace dem {
 namespace {

@@ -2,7 +2,7 @@
 // trajectories in solid-body rotation, a prescribed axial drift, the angle of repose of a tilted
 // bed, the topography of a synthetic flowing layer, surface and streamwise velocities, and the slip
 // velocity by extrapolation and from particles.
-#include "core/field_analysis.h"
+#include "core/analysis/field_analysis.h"
 #include "tests/core/synthetic_fields.h"
 
 #include <algorithm>

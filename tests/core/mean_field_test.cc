@@ -3,8 +3,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/mean_field_accumulator.h"
-#include "core/sim_config.h"
+#include "core/analysis/mean_field_accumulator.h"
+#include "core/scene/sim_config.h"
 
 namespace dem {
 namespace {

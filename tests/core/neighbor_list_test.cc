@@ -10,9 +10,9 @@
 
 #include <gtest/gtest.h>
 
-#include "core/neighbor_list.h"
-#include "core/scene_setup.h"
-#include "core/world.h"
+#include "core/engine/neighbor_list.h"
+#include "core/scene/bed_placement.h"
+#include "core/engine/world.h"
 
 namespace dem {
 namespace {

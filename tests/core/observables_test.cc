@@ -1,7 +1,7 @@
-// Observables of a job (core/observables.h, core/recirculation.h): the streamed frame and the final
+// Observables of a job (core/analysis/observables.h, core/analysis/recirculation.h): the streamed frame and the final
 // values come from the same computation; what a job does not ask for is not computed; the
 // recirculation time of particles with known periods; the near-wall shell.
-#include "core/observables.h"
+#include "core/analysis/observables.h"
 #include "tests/core/synthetic_fields.h"
 
 #include <algorithm>
@@ -9,8 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/mean_field_accumulator.h"
-#include "core/sim_config.h"
+#include "core/analysis/mean_field_accumulator.h"
+#include "core/scene/sim_config.h"
 
 namespace dem {
 namespace {

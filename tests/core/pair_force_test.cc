@@ -1,4 +1,4 @@
-// The blocked, SIMD pair loop (core/force_compute.h) against the plainest possible reference: every
+// The blocked, SIMD pair loop (core/engine/force_compute.h) against the plainest possible reference: every
 // pair of a random dense packing tested directly and, if touching, given to the scalar contact law
 // with its own history, forces and torques summed pair by pair. Over several calls (histories carried,
 // contacts made and broken) and for 1, 2 and 3 threads, which exercises the per-thread buffers, the
@@ -14,13 +14,14 @@
 
 #include <gtest/gtest.h>
 
-#include "core/contact_law.h"
-#include "core/force_compute.h"
-#include "core/neighbor_list.h"
-#include "core/rough_wall.h"
-#include "core/rough_wall_contacts.h"
-#include "core/scene_setup.h"
-#include "core/simd.h"
+#include "core/engine/contact_law.h"
+#include "core/engine/force_compute.h"
+#include "core/engine/neighbor_list.h"
+#include "core/engine/rough_wall.h"
+#include "core/scene/rough_wall_generator.h"
+#include "core/engine/rough_wall_contacts.h"
+#include "core/scene/bed_placement.h"
+#include "core/engine/simd.h"
 
 namespace dem {
 namespace {

@@ -1,6 +1,7 @@
 // Rough wall of SPEC "Walls": the generated monolayer (count, no overlap, radius, determinism) and the
 // RoughWall grid lookup against brute force.
-#include "core/rough_wall.h"
+#include "core/engine/rough_wall.h"
+#include "core/scene/rough_wall_generator.h"
 
 #include <algorithm>
 #include <cmath>

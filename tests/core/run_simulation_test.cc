@@ -1,6 +1,6 @@
 // End-to-end RunSimulation on a small scene: counts, finite state inside the tumbler, outputs filled,
 // cancellation, and the stability guard on a time step that is far too coarse.
-#include "core/run.h"
+#include "core/run/run_simulation.h"
 
 #include <cmath>
 #include <cstdio>
@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/rough_wall.h"
-#include "core/sim_config.h"
+#include "core/scene/rough_wall_generator.h"
+#include "core/scene/sim_config.h"
 
 namespace dem {
 namespace {

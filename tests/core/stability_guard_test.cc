@@ -6,8 +6,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/stability_guard.h"
-#include "core/world.h"
+#include "core/run/stability_guard.h"
+#include "core/engine/world.h"
 
 namespace dem {
 namespace {

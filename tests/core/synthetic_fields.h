@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/mean_fields.h"
+#include "core/analysis/mean_fields.h"
 
 namespace dem::testing {
 

@@ -90,7 +90,7 @@ TEST(JobQueue, BadSubmissionLeavesOtherJobsAlone) {
 
 TEST(JobQueue, UnstableJobFailsWithCauseAndWritesNoResult) {
   testing::TempDir dir;
-  // Submission refuses dt_fraction 1.2 (core/fidelity.h); with that check off, as for the
+  // Submission refuses dt_fraction 1.2 (core/scene/fidelity.h); with that check off, as for the
   // stability sweep, the engine must stop the job itself, name the cause and leave no file.
   JobQueueOptions o;
   o.data_dir = dir.path().string();

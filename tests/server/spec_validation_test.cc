@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/fidelity.h"
+#include "core/scene/fidelity.h"
 #include "tests/server/test_util.h"
 
 namespace dem {

@@ -1,0 +1,42 @@
+// Helpers shared by demctl's subcommands (client/commands/*.cc): deadlines, error reporting with
+// demctl's exit codes, JSON output, and the reconnect policy of the streaming commands.
+#pragma once
+
+#include <chrono>
+#include <string>
+#include <string_view>
+
+#include <google/protobuf/message.h>
+#include <grpcpp/grpcpp.h>
+
+#include "client/commands.h"
+
+namespace dem::client {
+
+// Sets the unary deadline of ctx on a call (none when ctx.timeout_s <= 0).
+void SetDeadline(const Context& ctx, grpc::ClientContext& call);
+// Prints "demctl: <message>" on ctx.err and returns `code`.
+int Fail(Context& ctx, std::string_view message, int code);
+// Fail with the described status and its exit code.
+int FailStatus(Context& ctx, std::string_view action, const grpc::Status& status);
+// The message in protobuf JSON, every field printed, field names as in dem.proto.
+std::string ToJson(const google::protobuf::Message& message);
+
+// A stream broken by the connection or by the server going away: worth resuming. demd ends open
+// streams with CANCELLED when it shuts down; we never cancel our own calls before reading ends.
+bool IsTransient(const grpc::Status& status);
+// The wait before resume `attempt` (1, 2, ...): reconnect_backoff_s doubled each time, capped at 4 s.
+std::chrono::milliseconds Backoff(const Context& ctx, int attempt);
+// GetJob with the unary deadline, or, after a broken stream, waiting up to reconnect_window_s for
+// the server to come back (wait_for_ready rides out the channel's own reconnect backoff, which
+// otherwise fails calls at once for a while after the server was seen down).
+grpc::Status GetJob(Context& ctx, const std::string& id, dem::v1::Job* job, bool wait_for_server);
+// The error of a resume that found no server within reconnect_window_s.
+int FailReconnect(Context& ctx, const std::string& action, const grpc::Status& status);
+
+std::string StateLine(dem::v1::JobState state);
+// Exit code and stderr message for a job that reached `state`.
+int ReportTerminal(Context& ctx, const std::string& id, dem::v1::JobState state,
+                   const std::string& message);
+
+}  // namespace dem::client

@@ -1,0 +1,183 @@
+// demctl fetch ID: streams the result into a temporary file, verifies size and SHA-256, renames.
+#include "client/commands.h"
+
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "client/commands/command_util.h"
+#include "common/sha256.h"
+
+namespace dem::client {
+namespace {
+
+using dem::v1::Job;
+
+// Writes all of `data` to fd, retrying on short writes and EINTR.
+bool WriteAll(int fd, std::string_view data) {
+  while (!data.empty()) {
+    const ssize_t n = ::write(fd, data.data(), data.size());
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    data.remove_prefix(static_cast<size_t>(n));
+  }
+  return true;
+}
+
+// Owns the temporary download file and removes it unless it was renamed into place.
+class TempFile {
+ public:
+  TempFile() = default;
+  ~TempFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!path_.empty()) ::unlink(path_.c_str());
+  }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+
+  // Creates "<target>.part-XXXXXX" in the target's directory so the final rename stays on one
+  // file system and is atomic.
+  bool Create(const std::string& target) {
+    std::string pattern = target + ".part-XXXXXX";
+    std::vector<char> buffer(pattern.begin(), pattern.end());
+    buffer.push_back('\0');
+    fd_ = ::mkstemp(buffer.data());
+    if (fd_ < 0) return false;
+    path_ = buffer.data();
+    return true;
+  }
+
+  // Flushes, gives the file the permissions a plain create would have (mkstemp makes it 0600),
+  // closes and renames it to target.
+  bool Commit(const std::string& target) {
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    if (::fchmod(fd_, 0666 & ~mask) != 0 || ::fsync(fd_) != 0) return false;
+    const int fd = fd_;
+    fd_ = -1;
+    if (::close(fd) != 0) return false;
+    if (::rename(path_.c_str(), target.c_str()) != 0) return false;
+    path_.clear();
+    return true;
+  }
+
+  int fd() const { return fd_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
+
+}  // namespace
+
+int RunFetch(Context& ctx, const FetchOptions& options) {
+  const std::string target = options.output.empty() ? options.id + ".h5" : options.output;
+  const std::string action = "fetch " + options.id;
+  TempFile temp;
+  if (!temp.Create(target)) {
+    return Fail(ctx, action + ": cannot create a temporary file next to " + target + ": " +
+                         std::strerror(errno),
+                kExitLocalIo);
+  }
+
+  Sha256 sha;
+  std::int64_t written = 0;
+  std::optional<std::int64_t> total;
+  std::string expected_sha;
+  int failures = 0;
+  for (;;) {
+    grpc::ClientContext call;
+    dem::v1::FetchResultRequest request;
+    request.set_id(options.id);
+    request.set_offset(written);  // resumes a broken download where it stopped
+    auto reader = ctx.stub.FetchResult(&call, request);
+    dem::v1::ResultChunk chunk;
+    std::string bad;  // why the stream was abandoned
+    int bad_code = kExitJobFailed;
+    bool got_data = false;
+    while (reader->Read(&chunk)) {
+      got_data = true;
+      if (!total) {
+        total = chunk.total_size();
+        expected_sha = chunk.sha256();
+      } else if (chunk.total_size() != *total || chunk.sha256() != expected_sha) {
+        bad = "the server changed the file's size or SHA-256 during the transfer";
+        break;
+      }
+      if (chunk.offset() != written) {
+        bad = "chunk at offset " + std::to_string(chunk.offset()) + ", expected " +
+              std::to_string(written);
+        break;
+      }
+      if (written + static_cast<std::int64_t>(chunk.data().size()) > *total) {
+        bad = "the server sent more than the announced " + std::to_string(*total) + " bytes";
+        break;
+      }
+      if (!WriteAll(temp.fd(), chunk.data())) {
+        bad = "cannot write " + temp.path() + ": " + std::strerror(errno);
+        bad_code = kExitLocalIo;
+        break;
+      }
+      sha.Update(chunk.data());
+      written += static_cast<std::int64_t>(chunk.data().size());
+    }
+    if (!bad.empty()) {
+      call.TryCancel();
+      reader->Finish();
+      return Fail(ctx, action + ": " + bad + "; nothing written to " + target, bad_code);
+    }
+    const grpc::Status status = reader->Finish();
+    if (status.ok()) break;
+    if (got_data) failures = 0;
+    if (!IsTransient(status) || !total ||
+        failures >= ctx.max_reconnects) {
+      return FailStatus(ctx, action, status);
+    }
+    ++failures;
+    ctx.err << "demctl: " << action << ": stream broken (" << status.error_message()
+            << "), resuming at byte " << written << " (attempt " << failures << " of "
+            << ctx.max_reconnects << ")\n";
+    ctx.err.flush();
+    std::this_thread::sleep_for(Backoff(ctx, failures));
+    Job job;
+    const grpc::Status probe = GetJob(ctx, options.id, &job, /*wait_for_server=*/true);
+    if (!probe.ok()) return FailReconnect(ctx, action, probe);
+  }
+
+  if (!total) return Fail(ctx, action + ": the server sent no data; nothing written", kExitJobFailed);
+  if (written != *total) {
+    return Fail(ctx, action + ": size mismatch: received " + std::to_string(written) +
+                         " bytes, the server announced " + std::to_string(*total) +
+                         "; nothing written to " + target,
+                kExitJobFailed);
+  }
+  const std::string actual_sha = sha.HexDigest();
+  std::string expected_lower = expected_sha;
+  std::transform(expected_lower.begin(), expected_lower.end(), expected_lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (actual_sha != expected_lower) {
+    return Fail(ctx, action + ": SHA-256 mismatch: received " + actual_sha + ", the server announced " +
+                         (expected_sha.empty() ? "(none)" : expected_sha) + "; nothing written to " +
+                         target,
+                kExitJobFailed);
+  }
+  if (!temp.Commit(target)) {
+    return Fail(ctx, action + ": cannot move the download to " + target + ": " + std::strerror(errno),
+                kExitLocalIo);
+  }
+  ctx.out << target << ": " << written << " bytes, sha256 " << actual_sha << " (verified)\n";
+  ctx.out.flush();
+  return kExitOk;
+}
+
+}  // namespace dem::client

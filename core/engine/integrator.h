@@ -1,0 +1,112 @@
+// Velocity Verlet for positions, velocities and angular velocities (spheres need no orientation), in
+// the kick-drift-kick form of LAMMPS fix nve/sphere:
+//   v(t + dt/2) = v(t) + dt/2 a(t);   x(t + dt) = x(t) + dt v(t + dt/2);   forces at x(t + dt);
+//   v(t + dt)   = v(t + dt/2) + dt/2 a(t + dt),
+// and the same for omega with torque / I. Velocity-dependent forces (damping, tangential spring) see
+// the half-step velocities, as in LAMMPS. The drift also returns the largest squared displacement since
+// the neighbour list was built, so the rebuild test costs no extra pass over the particles.
+#pragma once
+
+#include <algorithm>
+#include <cassert>
+#include <cstdint>
+#include <vector>
+
+#include <omp.h>
+
+#include "core/engine/force_compute.h"
+#include "core/engine/particles.h"
+
+namespace dem {
+
+class VelocityVerlet {
+ public:
+  VelocityVerlet(double dt, const Vec3& gravity) : dt_(dt), gravity_(gravity) {}
+  double dt() const { return dt_; }
+  const Vec3& gravity() const { return gravity_; }
+
+  // First half kick and drift; returns max |x - x_ref|^2. Plain restrict-qualified loops over the
+  // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
+  // `work` (NeighborList::work_) splits the particles between threads as the force loop splits its
+  // rows, so that each thread drifts the particles whose forces it computes and kicks next: their
+  // cache lines stay in its core.
+  template <bool kRotation>
+  double KickDrift(Particles& p, const std::vector<Vec3>& x_ref, const std::vector<uint64_t>& work,
+                   int threads) const {
+    const double h = 0.5 * dt_, dt = dt_;
+    const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+    const size_t n = p.size();
+    double* __restrict x = p.x.data()->data();
+    double* __restrict v = p.v.data()->data();
+    double* __restrict w = p.w.data()->data();
+    const double* __restrict f = p.f.data()->data();
+    const double* __restrict t = p.torque.data()->data();
+    const double* __restrict xr = x_ref.data()->data();
+    const double* __restrict im = p.inv_mass.data();
+    const double* __restrict ii = p.inv_inertia.data();
+    assert(work.size() == n + 1);  // World builds the list before the first step
+    double max_d2 = 0.0;
+#pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_d2)
+    {
+      size_t b, e;
+      BalancedShare(work, n, omp_get_thread_num(), omp_get_num_threads(), &b, &e);
+#pragma omp simd reduction(max : max_d2)
+      for (size_t i = b; i < e; ++i) {
+        const double hm = h * im[i];
+        const double v0 = v[3 * i] + hm * f[3 * i] + h * g0;
+        const double v1 = v[3 * i + 1] + hm * f[3 * i + 1] + h * g1;
+        const double v2 = v[3 * i + 2] + hm * f[3 * i + 2] + h * g2;
+        v[3 * i] = v0;
+        v[3 * i + 1] = v1;
+        v[3 * i + 2] = v2;
+        x[3 * i] += dt * v0;
+        x[3 * i + 1] += dt * v1;
+        x[3 * i + 2] += dt * v2;
+        if (kRotation) {
+          const double hi = h * ii[i];
+          w[3 * i] += hi * t[3 * i];
+          w[3 * i + 1] += hi * t[3 * i + 1];
+          w[3 * i + 2] += hi * t[3 * i + 2];
+        }
+        const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
+                     d2 = x[3 * i + 2] - xr[3 * i + 2];
+        max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
+      }
+    }
+    return max_d2;
+  }
+
+  // Second half kick with the forces at the new positions, on particles [begin, end): World runs
+  // it inside the force loop's parallel region, each thread on its own rows.
+  template <bool kRotation>
+  void KickRange(Particles& p, size_t begin, size_t end) const {
+    const double h = 0.5 * dt_;
+    const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
+    const int64_t b = static_cast<int64_t>(begin), n = static_cast<int64_t>(end);
+    double* __restrict v = p.v.data()->data();
+    double* __restrict w = p.w.data()->data();
+    const double* __restrict f = p.f.data()->data();
+    const double* __restrict t = p.torque.data()->data();
+    const double* __restrict im = p.inv_mass.data();
+    const double* __restrict ii = p.inv_inertia.data();
+#pragma omp simd
+    for (int64_t i = b; i < n; ++i) {
+      const double hm = h * im[i];
+      v[3 * i] += hm * f[3 * i] + h * g0;
+      v[3 * i + 1] += hm * f[3 * i + 1] + h * g1;
+      v[3 * i + 2] += hm * f[3 * i + 2] + h * g2;
+      if (kRotation) {
+        const double hi = h * ii[i];
+        w[3 * i] += hi * t[3 * i];
+        w[3 * i + 1] += hi * t[3 * i + 1];
+        w[3 * i + 2] += hi * t[3 * i + 2];
+      }
+    }
+  }
+
+ private:
+  double dt_;
+  Vec3 gravity_;
+};
+
+}  // namespace dem

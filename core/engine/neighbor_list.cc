@@ -1,0 +1,178 @@
+#include "core/engine/neighbor_list.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <omp.h>
+
+namespace dem {
+
+void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
+  const size_t n = x.size();
+  Vec3 lo = Vec3::Constant(0.0), hi = Vec3::Constant(0.0);
+  if (n > 0) {
+    lo = x[0];
+    hi = x[0];
+    for (size_t i = 1; i < n; ++i) {
+      lo = lo.cwiseMin(x[i]);
+      hi = hi.cwiseMax(x[i]);
+    }
+  }
+  inv_edge_ = 1.0 / cell_edge;
+  for (int a = 0; a < 3; ++a) {
+    lo_[a] = lo[a];
+    // Cap the grid so that a stray particle cannot make it huge; the engine's escape guard stops
+    // such runs anyway, and clamped coordinates only cost extra distance tests.
+    n_[a] = std::clamp(static_cast<int>((hi[a] - lo[a]) * inv_edge_) + 1, 1, 1024);
+  }
+  int axes[3] = {0, 1, 2};  // by extent, smallest first; ties keep x, y, z
+  std::stable_sort(axes, axes + 3, [&](int a, int b) { return n_[a] < n_[b]; });
+  stride_[axes[0]] = 1;
+  stride_[axes[1]] = static_cast<size_t>(n_[axes[0]]);
+  stride_[axes[2]] = static_cast<size_t>(n_[axes[0]]) * n_[axes[1]];
+  const size_t cells = static_cast<size_t>(n_[0]) * n_[1] * n_[2];
+  cell_start.assign(cells + 1, 0);
+  cell_of.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const size_t c = CellIndex(CellCoord(x[i][0], 0), CellCoord(x[i][1], 1), CellCoord(x[i][2], 2));
+    cell_of[i] = static_cast<uint32_t>(c);
+    ++cell_start[c + 1];
+  }
+  for (size_t c = 0; c < cells; ++c) cell_start[c + 1] += cell_start[c];
+  order.resize(n);
+  std::vector<uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+  for (size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = static_cast<uint32_t>(i);
+}
+
+int CellGrid::CellCoord(double value, int axis) const {
+  const int c = static_cast<int>(std::floor((value - lo_[axis]) * inv_edge_));
+  return std::clamp(c, 0, n_[axis] - 1);
+}
+
+void NeighborList::AddRowWork(const std::vector<uint32_t>& extra) {
+  if (work_.empty()) return;
+  uint64_t added = 0;
+  for (size_t i = 0; i + 1 < work_.size() && i < extra.size(); ++i) {
+    added += extra[i];
+    work_[i + 1] += added;
+  }
+  for (size_t i = extra.size() + 1; i < work_.size(); ++i) work_[i] += added;
+}
+
+const Vec3* FindHistory(const std::vector<uint32_t>& start, const std::vector<uint32_t>& cols,
+                        const std::vector<Vec3>& hist, uint32_t i, uint32_t j) {
+  if (i + 1 >= start.size()) return nullptr;
+  const auto first = cols.begin() + start[i];
+  const auto last = cols.begin() + start[i + 1];
+  const auto it = std::lower_bound(first, last, j);
+  if (it == last || *it != j) return nullptr;
+  return &hist[static_cast<size_t>(it - cols.begin())];
+}
+
+void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previous_index,
+                         int threads) {
+  const size_t n = p.size();
+  double r_max = 0.0;
+  for (size_t i = 0; i < n; ++i) r_max = std::max(r_max, p.radius[i]);
+  grid_.Bin(p.x, 2.0 * r_max + skin_);
+
+  std::vector<uint32_t> old_start, old_j;
+  std::vector<Vec3> old_zeta;
+  if (keep_history_) {
+    old_start.swap(start_);
+    old_j.swap(j_);
+    old_zeta.swap(zeta_);
+  }
+
+  // Each thread takes a contiguous block of rows; rows are concatenated in thread order, so the list
+  // does not depend on the thread count.
+  std::vector<uint32_t> count(n, 0);
+  std::vector<std::vector<uint32_t>> cols(threads);
+  const CellGrid& g = grid_;
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  {
+    const int t = omp_get_thread_num();
+    const int nt = omp_get_num_threads();
+    const size_t i0 = n * t / nt, i1 = n * (t + 1) / nt;
+    std::vector<uint32_t>& mine = cols[t];
+    mine.clear();
+    mine.reserve((i1 - i0) * 8);
+    for (size_t i = i0; i < i1; ++i) {
+      const Vec3 xi = p.x[i];
+      const double ri = p.radius[i] + skin_;
+      const int cx = g.CellCoord(xi[0], 0), cy = g.CellCoord(xi[1], 1), cz = g.CellCoord(xi[2], 2);
+      const size_t row_begin = mine.size();
+      for (int iz = std::max(cz - 1, 0); iz <= std::min(cz + 1, g.nz() - 1); ++iz) {
+        for (int iy = std::max(cy - 1, 0); iy <= std::min(cy + 1, g.ny() - 1); ++iy) {
+          for (int ix = std::max(cx - 1, 0); ix <= std::min(cx + 1, g.nx() - 1); ++ix) {
+            const size_t c = g.CellIndex(ix, iy, iz);
+            for (uint32_t s = g.cell_start[c]; s < g.cell_start[c + 1]; ++s) {
+              const uint32_t j = g.order[s];
+              if (j <= i) continue;
+              const double cut = ri + p.radius[j];
+              if ((p.x[j] - xi).squaredNorm() < cut * cut) mine.push_back(j);
+            }
+          }
+        }
+      }
+      std::sort(mine.begin() + row_begin, mine.end());
+      count[i] = static_cast<uint32_t>(mine.size() - row_begin);
+    }
+  }
+
+  start_.assign(n + 1, 0);
+  for (size_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
+  j_.resize(start_[n]);
+  {
+    size_t offset = 0;
+    for (int t = 0; t < threads; ++t) {
+      std::copy(cols[t].begin(), cols[t].end(), j_.begin() + offset);
+      offset += cols[t].size();
+    }
+  }
+  reach_.assign(n + 1, 0);
+  for (size_t i = 0; i < n; ++i) {  // rows are sorted: a row's last column is its largest
+    reach_[i + 1] =
+        start_[i + 1] > start_[i] ? std::max(reach_[i], j_[start_[i + 1] - 1] + 1) : reach_[i];
+  }
+
+  // Pairs touching now: counted for the thread split (work_), and with history they get their
+  // flag and, if they were listed before, their spring.
+  std::vector<uint32_t> touch_count(n, 0);
+  if (keep_history_) {
+    zeta_.assign(j_.size(), Vec3::Zero());
+    touching_.assign(j_.size(), 0);
+  }
+  const bool have_old = keep_history_ && !old_j.empty();
+  const bool same_index = previous_index.empty();
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+  for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
+    const uint32_t i = static_cast<uint32_t>(ii);
+    for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
+      const uint32_t j = j_[s];
+      const double touch = p.radius[i] + p.radius[j];
+      // Only touching pairs carry a history: a pair apart now gets a fresh spring at its next
+      // contact, whatever it held before.
+      if ((p.x[j] - p.x[i]).squaredNorm() >= touch * touch) continue;
+      ++touch_count[i];
+      if (!keep_history_) continue;
+      touching_[s] = 1;
+      if (!have_old) continue;
+      const uint32_t oi = same_index ? i : previous_index[i];
+      const uint32_t oj = same_index ? j : previous_index[j];
+      // The history is the displacement of the lower index relative to the higher one.
+      if (oi < oj) {
+        if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oi, oj)) zeta_[s] = *h;
+      } else {
+        if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oj, oi)) zeta_[s] = -*h;
+      }
+    }
+  }
+  work_.assign(n + 1, 0);
+  for (size_t i = 0; i < n; ++i)
+    work_[i + 1] = work_[i] + kRowWeight + count[i] + kTouchingWeight * touch_count[i];
+  x_ref_ = p.x;
+  ++builds_;
+}
+
+}  // namespace dem

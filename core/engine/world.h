@@ -1,0 +1,136 @@
+// The engine below RunSimulation: a set of bed particles of one species, optional walls (the rotating
+// smooth sphere or rough wall of the tumbler, fixed planes for tests), and a time step. It owns the
+// three roles of a step and keeps them apart: force compute (pair loop + wall loops, core/engine/force_compute.h
+// and core/engine/walls.h), integration (core/engine/integrator.h), and neighbour bookkeeping (core/engine/neighbor_list.h).
+// Analyzers (kinetic energy, mean fields, guards) only read particles().
+//
+// Usage: configure, AddParticle(...) and set walls, then Step() / Run(n). A World holds no global state,
+// so several can run at once on different threads; each uses `threads` OpenMP threads. A World is
+// copyable (a copy continues the same trajectory; a rough wall's fixed particles are shared).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/engine/force_compute.h"
+#include "core/engine/integrator.h"
+#include "core/engine/neighbor_list.h"
+#include "core/engine/particles.h"
+#include "core/engine/rough_wall.h"
+#include "core/engine/rough_wall_contacts.h"
+#include "core/engine/species.h"
+#include "core/engine/walls.h"
+
+namespace dem {
+
+struct WorldConfig {
+  Species species;
+  double dt = 2e-6;                       // s
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);   // m/s^2
+  double skin = 0.0;                      // Verlet skin, m; 0 = 0.2 x the largest diameter
+  int threads = 1;
+  int reorder_every = 10;                 // list builds between sorts of the arrays by cell; 0 = never
+};
+
+class World {
+ public:
+  explicit World(const WorldConfig& config);
+
+  // Scene construction. Changing the scene after stepping is allowed; lists are rebuilt.
+  size_t AddParticle(const Vec3& x, const Vec3& v, double diameter,
+                     const Vec3& w = Vec3::Zero());
+  void SetSmoothWall(double radius);
+  void SetRoughWall(std::shared_ptr<const RoughWall> wall, double tumbler_radius);
+  void AddPlaneWall(const Vec3& point, const Vec3& normal);
+  // Angular velocity of the tumbler (smooth or rough wall) about +x, rad/s; the wall angle integrates
+  // it from now on.
+  void SetTumblerAngularVelocity(double omega) { omega_ = omega; }
+  // Sets the wall angle, rad, e.g. to continue a saved state whose rough wall had turned.
+  void SetTumblerAngle(double theta) {
+    theta_ = theta;
+    ready_ = false;
+  }
+  // Changes the Verlet skin (0 = default) and the re-sort interval; lists are rebuilt before the next
+  // step, keeping the contact histories and the current forces.
+  void SetNeighborParameters(double skin, int reorder_every) {
+    config_.skin = skin;
+    config_.reorder_every = reorder_every;
+    ready_ = false;
+  }
+
+  void Step();
+  void Run(int64_t steps) {
+    for (int64_t s = 0; s < steps; ++s) Step();
+  }
+
+  const Particles& particles() const { return p_; }
+  // For tests that set a state directly; forces and lists are recomputed before the next step.
+  Particles& mutable_particles() {
+    ready_ = false;
+    forces_valid_ = false;
+    return p_;
+  }
+
+  const WorldConfig& config() const { return config_; }
+  double dt() const { return config_.dt; }
+  double time() const { return time_; }
+  int64_t step_count() const { return steps_; }
+  double tumbler_angle() const { return theta_; }
+  double tumbler_angular_velocity() const { return omega_; }
+  bool friction() const { return friction_; }
+  double skin() const { return skin_; }
+  int threads() const { return config_.threads; }
+  const NeighborList& neighbor_list() const { return list_; }
+  int64_t list_builds() const { return list_.builds(); }
+  size_t wall_particle_count() const { return rough_ ? rough_->wall().size() : 0; }
+
+  // Largest overlap ratio (overlap / pair mean diameter; flat walls: / d_i) since the last call.
+  double TakeMaxOverlapRatio() {
+    const double r = max_overlap_ratio_;
+    max_overlap_ratio_ = 0.0;
+    return r;
+  }
+
+  // Energies (J), for analyzers and tests. Elastic = normal springs + tangential springs of all
+  // current contacts; potential = -m g . x.
+  double KineticEnergy() const;
+  double ElasticEnergy() const;
+  double GravitationalEnergy() const;
+
+  // Pairs (i < j, current indices) whose spheres overlap, from the neighbour list (tests compare it
+  // with a brute-force search).
+  std::vector<std::pair<uint32_t, uint32_t>> TouchingPairs() const;
+
+ private:
+  void Prepare();
+  void Rebuild();
+  template <bool kFriction>
+  void StepImpl();
+  // Forces at the current positions; with kKick also the closing half kick of the step.
+  template <bool kFriction, bool kKick>
+  void ComputeForces();
+
+  WorldConfig config_;
+  bool friction_ = false;
+  ContactParams pair_params_, wall_params_;
+  double skin_ = 0.0;
+  double r_max_ = 0.0;
+  Particles p_;
+  NeighborList list_;
+  PairForceCompute pairs_;
+  VelocityVerlet integrator_;
+  std::optional<SmoothSphereWall> smooth_;
+  std::optional<RoughWallContacts> rough_;
+  std::vector<PlaneWall> planes_;
+  double omega_ = 0.0;
+  double theta_ = 0.0;
+  double time_ = 0.0;
+  int64_t steps_ = 0;
+  bool ready_ = false;         // lists match the scene
+  bool forces_valid_ = false;  // p_.f / torque hold the forces of the current state
+  double max_overlap_ratio_ = 0.0;
+};
+
+}  // namespace dem

@@ -1,0 +1,79 @@
+// The whole protocol of one job: place, settle, rotate (warm-up), sample, and return what the
+// result file stores. The worker thread of demd and `demd run` both call RunSimulation; it knows
+// nothing of gRPC or HDF5.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/analysis/mean_fields.h"
+#include "core/analysis/observables.h"
+#include "core/scene/sim_config.h"
+#include "common/status.h"
+
+namespace dem {
+
+enum class RunPhase { kSettling = 1, kWarmup = 2, kSampling = 3 };
+
+struct RunProgress {
+  RunPhase phase = RunPhase::kSettling;
+  int64_t step = 0;
+  int64_t total_steps = 0;          // estimate; settling counted at its upper bound
+  double simulated_time_s = 0.0;
+  double wall_time_s = 0.0;
+  double particle_steps_per_second = 0.0;  // over the last reporting interval
+  double kinetic_energy_j = 0.0;
+  double max_overlap_ratio = 0.0;   // since the last report
+  double revolutions = 0.0;         // since rotation started
+};
+
+// Implemented by the caller; called on the simulating thread.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  // About once per wall-clock second (and at each phase change).
+  virtual void OnProgress(const RunProgress& progress) = 0;
+  virtual void OnFrame(const FieldFrame& frame) {}
+  // Polled every guard interval (a few hundred steps); true stops the run with kCancelled.
+  virtual bool StopRequested() { return false; }
+};
+
+struct RunOutput {
+  // /summary
+  int64_t particle_count = 0;
+  int64_t wall_particle_count = 0;
+  int64_t steps = 0;
+  double simulated_time_s = 0.0;
+  double wall_time_s = 0.0;
+  double particle_steps_per_second = 0.0;  // bed particles x steps / wall time, sampling phase
+  double max_overlap_ratio = 0.0;          // over the whole run
+  double kinetic_energy_j = 0.0;           // mean over the sampling window
+  double max_kinetic_energy_j = 0.0;       // largest at a guard check once rotating
+  double max_centre_radius_m = 0.0;        // farthest particle centre from the tumbler centre, m
+  // A head-on collision integrated at the job's dt (core/run/collision_probe.h): how well the time
+  // step resolves the contact law's e and tc.
+  double numerical_restitution = 0.0;      // mean over the contact phases
+  double numerical_restitution_max = 0.0;  // largest over them (the guard refuses >= 1)
+  double numerical_collision_time_s = 0.0;
+  double settle_time_s = 0.0;              // simulated time spent settling
+  int threads = 1;
+  // Derived constants actually used (logged and stored for provenance)
+  double dt = 0.0;
+  double kn_nominal = 0.0;       // k_n of a pair of two nominal particles, N/m
+  double gamma_n = 0.0;          // -ln(e)/tc, 1/s
+  // /particles at the end of the run (empty unless outputs.final_particles); flat N x 3, m and m/s
+  std::vector<double> position, velocity, angular_velocity;
+  std::vector<double> diameter;
+  // /fields (empty unless outputs.mean_fields)
+  MeanFields fields;
+  // Derived at the end of sampling from `fields` (and the particles, for recirculation and the
+  // particle slip), only what outputs asks for: /summary, /trajectories, /topography, /profiles.
+  Observables observables;
+};
+
+// Runs the whole job. Errors: kCancelled when the observer asked to stop; kAborted when a stability
+// guard fired (the message names the cause and the step); kInvalidArgument only for a config that
+// bypassed validation.
+StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer);
+
+}  // namespace dem

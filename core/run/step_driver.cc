@@ -1,0 +1,69 @@
+#include "core/run/step_driver.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace dem {
+namespace {
+
+// Farthest particle centre from the tumbler centre (the origin), m.
+double MaxCentreRadius(const Particles& p) {
+  double r2 = 0.0;
+  for (size_t i = 0; i < p.size(); ++i) r2 = std::max(r2, p.x[i].squaredNorm());
+  return std::sqrt(r2);
+}
+
+}  // namespace
+
+Status StepDriver::CheckInterval() {
+  const double ratio = world_->TakeMaxOverlapRatio();
+  interval_overlap_ = std::max(interval_overlap_, ratio);
+  max_overlap_ = std::max(max_overlap_, ratio);
+  kinetic_energy_ = world_->KineticEnergy();
+  Status s = guard_->Check(world_->particles(), ratio, kinetic_energy_, world_->step_count(),
+                           world_->time());
+  if (!s.ok()) return s;
+  max_centre_radius_ = std::max(max_centre_radius_, MaxCentreRadius(world_->particles()));
+  if (phase_ != RunPhase::kSettling)
+    max_rotating_energy_ = std::max(max_rotating_energy_, kinetic_energy_);
+  if (observer_ != nullptr && observer_->StopRequested()) {
+    std::ostringstream m;
+    m << "stopped on request at step " << world_->step_count() << " (t = " << world_->time()
+      << " s)";
+    return Cancelled(m.str());
+  }
+  return Status::Ok();
+}
+
+void StepDriver::Finish() {
+  total_steps_ = world_->step_count();
+  Report(true);
+}
+
+void StepDriver::Report(bool force) {
+  if (observer_ == nullptr) return;
+  const Clock::time_point now = Clock::now();
+  const double since = Seconds(last_report_, now);
+  if (!force && since < 1.0) return;
+  RunProgress pr;
+  pr.phase = phase_;
+  pr.step = world_->step_count();
+  pr.total_steps = total_steps_;
+  pr.simulated_time_s = world_->time();
+  pr.wall_time_s = Seconds(start_, now);
+  pr.particle_steps_per_second =
+      since > 0.0 ? static_cast<double>(world_->particles().size()) *
+                        static_cast<double>(pr.step - last_report_step_) / since
+                  : 0.0;
+  pr.kinetic_energy_j = kinetic_energy_;
+  pr.max_overlap_ratio = interval_overlap_;
+  pr.revolutions = phase_ == RunPhase::kSettling
+                       ? 0.0
+                       : (world_->time() - rotation_start_) * config_.omega() / (2.0 * kPi);
+  observer_->OnProgress(pr);
+  last_report_ = now;
+  last_report_step_ = pr.step;
+  interval_overlap_ = 0.0;
+}
+
+}  // namespace dem

@@ -1,0 +1,88 @@
+// The bookkeeping of one job's time stepping, shared by every phase of the run protocol: steps the
+// World in guard intervals (kGuardInterval steps), and at each interval runs the stability guards,
+// polls the stop request, tracks the run's extremes and reports progress about once a second.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+
+#include "common/status.h"
+#include "core/engine/world.h"
+#include "core/run/run_simulation.h"
+#include "core/run/stability_guard.h"
+#include "core/scene/sim_config.h"
+
+namespace dem {
+
+constexpr int kGuardInterval = 200;  // steps between guard checks, stop polls, progress
+
+using Clock = std::chrono::steady_clock;
+
+inline double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+class StepDriver {
+ public:
+  StepDriver(const SimConfig& config, RunObserver* observer, World* world,
+             const StabilityGuard* guard)
+      : config_(config), observer_(observer), world_(world), guard_(guard),
+        start_(Clock::now()), last_report_(start_) {}
+
+  // Runs up to `max_steps` steps of `phase`, calling `each_step()` after every step and
+  // `each_check(kinetic_energy)` after every guard check; stops early when `done(kinetic_energy)`
+  // returns true at a check. Errors: kAborted from a guard, kCancelled on a stop request.
+  template <class EachStep, class EachCheck, class Done>
+  Status Advance(RunPhase phase, int64_t max_steps, EachStep&& each_step, EachCheck&& each_check,
+                 Done&& done) {
+    phase_ = phase;
+    Report(true);
+    int64_t taken = 0;
+    while (taken < max_steps) {
+      const int64_t chunk = std::min<int64_t>(kGuardInterval, max_steps - taken);
+      for (int64_t s = 0; s < chunk; ++s) {
+        world_->Step();
+        each_step();
+      }
+      taken += chunk;
+      if (Status s = CheckInterval(); !s.ok()) return s;
+      each_check(kinetic_energy_);
+      Report(false);
+      if (done(kinetic_energy_)) break;
+    }
+    return Status::Ok();
+  }
+
+  // A last report when the run is complete (step == total_steps).
+  void Finish();
+
+  void set_total_steps(int64_t total) { total_steps_ = total; }
+  void set_rotation_start(double t) { rotation_start_ = t; }
+  double max_overlap() const { return max_overlap_; }
+  double max_centre_radius() const { return max_centre_radius_; }
+  double max_rotating_energy() const { return max_rotating_energy_; }
+  double elapsed() const { return Seconds(start_, Clock::now()); }
+
+ private:
+  // The end of a guard interval: overlaps, kinetic energy, guards, extremes, the stop request.
+  Status CheckInterval();
+  void Report(bool force);
+
+  const SimConfig& config_;
+  RunObserver* observer_;
+  World* world_;
+  const StabilityGuard* guard_;
+  Clock::time_point start_, last_report_;
+  int64_t last_report_step_ = 0;
+  int64_t total_steps_ = 0;
+  RunPhase phase_ = RunPhase::kSettling;
+  double rotation_start_ = 0.0;
+  double kinetic_energy_ = 0.0;
+  double interval_overlap_ = 0.0;
+  double max_overlap_ = 0.0;
+  double max_centre_radius_ = 0.0;    // m, over the guard checks
+  double max_rotating_energy_ = 0.0;  // J, over the guard checks once rotating
+};
+
+}  // namespace dem

@@ -1,0 +1,64 @@
+#include "core/scene/scene_builder.h"
+
+#include <exception>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/engine/rough_wall.h"
+#include "core/scene/bed_placement.h"
+#include "core/scene/rough_wall_generator.h"
+
+namespace dem {
+
+Species SpeciesOf(const SimConfig& config) {
+  Species species;
+  species.density = config.density;
+  species.restitution = config.restitution;
+  species.collision_time = config.collision_time;
+  species.friction = config.friction;
+  species.wall_friction = config.wall_friction;
+  return species;
+}
+
+StatusOr<Scene> BuildScene(const SimConfig& config, int threads) {
+  Scene scene;
+  scene.bed_particles = BedParticleCount(config);
+  StatusOr<BedPlacement> placement = PlaceBed(config, scene.bed_particles);
+  if (!placement.ok()) return placement.status();
+  scene.region_height = placement->region_height;
+  scene.species = SpeciesOf(config);
+  scene.d_max = (1.0 + config.polydispersity) * config.d;
+  scene.skin = kSkinFraction * scene.d_max;
+
+  WorldConfig wc;
+  wc.species = scene.species;
+  wc.dt = config.dt();
+  wc.gravity = Vec3(0.0, 0.0, -kGravity);
+  wc.skin = scene.skin;
+  wc.threads = threads;
+  scene.world = std::make_unique<World>(wc);
+  World& world = *scene.world;
+  for (size_t k = 0; k < placement->position.size(); ++k) {
+    world.AddParticle(placement->position[k], Vec3::Zero(), placement->diameter[k]);
+  }
+  if (config.roughness > 0.0) {
+    const double dw = config.roughness;
+    // The wall's own seed stream: changing the wall does not change the bed placement.
+    std::vector<Vec3> centres;
+    try {
+      centres = GenerateRoughWallCentres(config.tumbler_radius + 0.5 * dw, dw,
+                                         config.seed ^ 0x9E3779B97F4A7C15ull);
+    } catch (const std::exception& e) {
+      return InvalidArgument(std::string("roughness: ") + e.what());
+    }
+    auto wall = std::make_shared<RoughWall>(std::move(centres), dw,
+                                            0.5 * scene.d_max + 0.5 * dw + scene.skin);
+    world.SetRoughWall(wall, config.tumbler_radius);
+  } else {
+    world.SetSmoothWall(config.tumbler_radius);
+  }
+  return scene;
+}
+
+}  // namespace dem

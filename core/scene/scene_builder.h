@@ -1,0 +1,36 @@
+// Builds the World of one job from its configuration: N = BedParticleCount spheres placed at random
+// and at rest (core/scene/bed_placement.h), the species of SPEC "Material", and the smooth or rough
+// wall of SPEC "Walls". The run protocol (core/run/) then settles and rotates it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "common/status.h"
+#include "core/engine/species.h"
+#include "core/engine/world.h"
+#include "core/scene/sim_config.h"
+
+namespace dem {
+
+// Verlet skin as a fraction of the largest diameter.
+constexpr double kSkinFraction = 0.2;
+
+struct Scene {
+  std::unique_ptr<World> world;
+  Species species;
+  int64_t bed_particles = 0;
+  double d_max = 0.0;          // largest diameter of the size distribution, m
+  double skin = 0.0;           // Verlet skin, m
+  double region_height = 0.0;  // height of the placement region, m (settling waits its free fall)
+};
+
+// The particle-particle and particle-wall parameters of the job.
+Species SpeciesOf(const SimConfig& config);
+
+// `threads`: the World's thread count (the run protocol chooses it). Errors: InvalidArgument when
+// the bed cannot be placed or the rough wall not generated (only for configs that bypassed
+// validation).
+StatusOr<Scene> BuildScene(const SimConfig& config, int threads);
+
+}  // namespace dem
