@@ -203,9 +203,8 @@ State SpinUp(const Args& a, const dem::SimConfig& c, const State& settled) {
   return Snapshot(world, true);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// --key value pairs; an unknown key ends the program with exit code 2.
+Args ParseArgs(int argc, char** argv) {
   Args a;
   for (int k = 1; k + 1 < argc; k += 2) {
     const std::string key = argv[k];
@@ -225,14 +224,14 @@ int main(int argc, char** argv) {
     else if (key == "--seed") a.seed = std::strtoull(val, nullptr, 10);
     else {
       std::cerr << "unknown option " << key << "\n";
-      return 2;
+      std::exit(2);
     }
   }
-  dem::SimConfig c;
-  c.d = a.d;
-  c.fill = a.fill;
-  c.seed = a.seed;
-  const int64_t n = dem::BedParticleCount(c);
+  return a;
+}
+
+// The settled bed of these arguments (cached), spun up for a.spin_up seconds if asked (cached).
+State InitialState(const Args& a, const dem::SimConfig& c, int64_t n) {
   std::ostringstream key;
   key << a.cache << "/bed_d" << a.d << "_f" << a.fill << "_s" << a.seed << ".bin";
   State state;
@@ -240,18 +239,41 @@ int main(int argc, char** argv) {
     state = Settle(a, c, n);
     Save(key.str(), state);
   }
-
-  if (a.spin_up > 0.0) {
-    std::ostringstream spun;
-    spun << a.cache << "/spun_d" << a.d << "_f" << a.fill << "_s" << a.seed << "_w" << a.roughness
-         << "_rpm" << a.rpm << "_t" << a.spin_up << ".bin";
-    State moving;
-    if (!Load(spun.str(), &moving) || moving.w.empty()) {
-      moving = SpinUp(a, c, state);
-      Save(spun.str(), moving);
-    }
-    state = std::move(moving);
+  if (a.spin_up <= 0.0) return state;
+  std::ostringstream spun;
+  spun << a.cache << "/spun_d" << a.d << "_f" << a.fill << "_s" << a.seed << "_w" << a.roughness
+       << "_rpm" << a.rpm << "_t" << a.spin_up << ".bin";
+  State moving;
+  if (!Load(spun.str(), &moving) || moving.w.empty()) {
+    moving = SpinUp(a, c, state);
+    Save(spun.str(), moving);
   }
+  return moving;
+}
+
+// A fingerprint of the final state (positions, velocities and spins by id, bit for bit), to check
+// that a change to the engine leaves the trajectory as it was: same arguments, same hash.
+uint64_t StateHash(const dem::World& world) {
+  const State end = Snapshot(world, true);
+  uint64_t hash = 1469598103934665603ull;  // FNV-1a
+  for (const std::vector<Vec3>* a3 : {&end.x, &end.v, &end.w}) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(a3->data());
+    for (size_t k = 0; k < a3->size() * sizeof(Vec3); ++k)
+      hash = (hash ^ bytes[k]) * 1099511628211ull;
+  }
+  return hash;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args a = ParseArgs(argc, argv);
+  dem::SimConfig c;
+  c.d = a.d;
+  c.fill = a.fill;
+  c.seed = a.seed;
+  const int64_t n = dem::BedParticleCount(c);
+  State state = InitialState(a, c, n);
 
   const dem::WorldConfig wc = Config(a, 50.0);
   std::shared_ptr<dem::RoughWall> wall = MakeWall(a, c, wc.skin);
@@ -274,14 +296,7 @@ int main(int argc, char** argv) {
   const long hwm = ReadStatusKb("VmHWM:");
 
   const auto touching = world.TouchingPairs().size();
-  // A fingerprint of the final state (positions, velocities and spins by id, bit for bit), to check
-  // that a change to the engine leaves the trajectory as it was: same arguments, same hash.
-  const State end = Snapshot(world, true);
-  uint64_t hash = 1469598103934665603ull;  // FNV-1a
-  for (const std::vector<Vec3>* a3 : {&end.x, &end.v, &end.w}) {
-    const auto* bytes = reinterpret_cast<const unsigned char*>(a3->data());
-    for (size_t k = 0; k < a3->size() * sizeof(Vec3); ++k) hash = (hash ^ bytes[k]) * 1099511628211ull;
-  }
+  const uint64_t hash = StateHash(world);
   std::printf(
       "{\"n_bed\": %lld, \"n_wall\": %zu, \"d\": %g, \"roughness\": %g, \"threads\": %d, "
       "\"steps\": %ld, \"seconds\": %.4f, \"particle_steps_per_s\": %.4g, \"list_builds\": %lld, "

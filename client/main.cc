@@ -77,74 +77,120 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
       "compute/skip the time-averaged mean fields (default: compute)");
 }
 
-}  // namespace
+// Every option and subcommand of the command line.
+struct Cli {
+  std::string server = "127.0.0.1:50051";
+  double timeout_s = 10;
+  dem::client::SubmitOptions submit_options;
+  std::string id;
+  bool json = false;
+  dem::client::ListOptions list_options;
+  std::string from_seq_text = "0";
+  dem::client::FetchOptions fetch_options;
+  dem::client::PlotOptions plot_options;
+  CLI::App *submit = nullptr, *status = nullptr, *list = nullptr, *watch = nullptr,
+           *cancel = nullptr, *fetch = nullptr, *plot = nullptr;
+};
 
-int main(int argc, char** argv) {
-  CLI::App app{"demctl: client of demd, the tumbler DEM simulation service.\n"
-               "Lengths take m, cm, mm or um (bare number = m); times take s, ms or us (bare = s)."};
+void AddGlobalOptions(CLI::App& app, Cli& c) {
   app.name("demctl");
   app.set_version_flag("--version", dem::VersionLine("demctl"), "print the version and git commit");
   app.require_subcommand(0, 1);  // none is reported below with demctl's own message
   app.fallthrough();  // global options may also come after the subcommand
   app.footer(dem::client::ExitCodeHelp());
-
-  std::string server = "127.0.0.1:50051";
-  double timeout_s = 10;
-  app.add_option("--server", server, "demd address HOST:PORT")
+  app.add_option("--server", c.server, "demd address HOST:PORT")
       ->envname("DEMCTL_SERVER")
       ->capture_default_str();
-  app.add_option("--timeout", timeout_s, "deadline of each unary call, seconds; 0 = none")
+  app.add_option("--timeout", c.timeout_s, "deadline of each unary call, seconds; 0 = none")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+}
 
-  dem::client::SubmitOptions submit_options;
-  CLI::App* submit = app.add_subcommand("submit", "queue a job; prints its id alone on stdout");
-  AddSpecFlags(submit, submit_options.spec);
-  submit->add_flag("--watch", submit_options.watch, "then watch it as `demctl watch` does");
+// submit, status, list, watch, cancel: the commands about jobs on the server.
+void AddJobCommands(CLI::App& app, Cli& c) {
+  c.submit = app.add_subcommand("submit", "queue a job; prints its id alone on stdout");
+  AddSpecFlags(c.submit, c.submit_options.spec);
+  c.submit->add_flag("--watch", c.submit_options.watch, "then watch it as `demctl watch` does");
 
-  std::string id;
-  bool json = false;
-  CLI::App* status = app.add_subcommand("status", "summary of one job");
-  status->add_option("id", id, "job id")->required();
-  status->add_flag("--json", json, "print the Job as protobuf JSON");
+  c.status = app.add_subcommand("status", "summary of one job");
+  c.status->add_option("id", c.id, "job id")->required();
+  c.status->add_flag("--json", c.json, "print the Job as protobuf JSON");
 
-  dem::client::ListOptions list_options;
-  CLI::App* list = app.add_subcommand("list", "jobs, newest first");
-  list->add_option_function<std::string>(
-          "--state", [&](const std::string& v) { list_options.state = v; },
+  c.list = app.add_subcommand("list", "jobs, newest first");
+  c.list->add_option_function<std::string>(
+          "--state", [&c](const std::string& v) { c.list_options.state = v; },
           "only jobs in this state: queued, running, succeeded, failed, cancelled")
       ->type_name("STATE");
-  list->add_option("--limit", list_options.limit, "at most N jobs, [0, 10000]; 0 = 1000");
-  list->add_flag("--json", list_options.json, "print the ListJobsResponse as protobuf JSON");
+  c.list->add_option("--limit", c.list_options.limit, "at most N jobs, [0, 10000]; 0 = 1000");
+  c.list->add_flag("--json", c.list_options.json, "print the ListJobsResponse as protobuf JSON");
 
-  std::string from_seq_text = "0";
-  CLI::App* watch = app.add_subcommand(
+  c.watch = app.add_subcommand(
       "watch", "follow a job to its end; exit 0 if it SUCCEEDED, 1 if it FAILED or was CANCELLED");
-  watch->add_option("id", id, "job id")->required();
-  watch->add_option("--from-seq", from_seq_text, "start at this event sequence number")
+  c.watch->add_option("id", c.id, "job id")->required();
+  c.watch->add_option("--from-seq", c.from_seq_text, "start at this event sequence number")
       ->type_name("UINT");
 
-  CLI::App* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
-  cancel->add_option("id", id, "job id")->required();
+  c.cancel = app.add_subcommand("cancel", "cancel a queued or running job");
+  c.cancel->add_option("id", c.id, "job id")->required();
+}
 
-  dem::client::FetchOptions fetch_options;
-  CLI::App* fetch = app.add_subcommand(
+// fetch and plot: the commands about result files.
+void AddFileCommands(CLI::App& app, Cli& c) {
+  c.fetch = app.add_subcommand(
       "fetch", "download the HDF5 result, verified against the server's size and SHA-256");
-  fetch->add_option("id", fetch_options.id, "job id")->required();
-  fetch->add_option("-o,--output", fetch_options.output, "output file; default ID.h5");
+  c.fetch->add_option("id", c.fetch_options.id, "job id")->required();
+  c.fetch->add_option("-o,--output", c.fetch_options.output, "output file; default ID.h5");
 
-  dem::client::PlotOptions plot_options;
-  CLI::App* plot = app.add_subcommand(
+  c.plot = app.add_subcommand(
       "plot", "draw the paper's figures from a local result file as PNGs (no server; needs "
               "python3 with matplotlib and h5py)");
-  plot->add_option("result", plot_options.input, "HDF5 result file (from fetch)")->required();
-  plot->add_option("-o,--output", plot_options.output_dir, "directory for the PNG files (created)")
+  c.plot->add_option("result", c.plot_options.input, "HDF5 result file (from fetch)")->required();
+  c.plot->add_option("-o,--output", c.plot_options.output_dir, "directory for the PNG files (created)")
       ->capture_default_str();
-  plot->footer("Draws trajectories_top.png, trajectories_side.png, topography.png, profiles.png and\n"
-               "compacity_x0.png from what the file holds; prints each path. The script is\n"
-               "dem_plot.py next to demctl (or $DEMCTL_PLOT_SCRIPT), run by /usr/bin/python3\n"
-               "(or $DEMCTL_PYTHON).");
+  c.plot->footer("Draws trajectories_top.png, trajectories_side.png, topography.png, profiles.png and\n"
+                 "compacity_x0.png from what the file holds; prints each path. The script is\n"
+                 "dem_plot.py next to demctl or in ../share/tumbler_dem (or $DEMCTL_PLOT_SCRIPT),\n"
+                 "run by /usr/bin/python3 (or $DEMCTL_PYTHON).");
+}
 
+// Runs the parsed subcommand against the server (plot needs none).
+int Dispatch(const Cli& c) {
+  if (*c.plot) return dem::client::RunPlot(std::cerr, c.plot_options);  // local: no channel
+  auto channel = grpc::CreateChannel(c.server, grpc::InsecureChannelCredentials());
+  auto stub = dem::v1::DemService::NewStub(channel);
+  dem::client::Context ctx{*stub, std::cout, std::cerr};
+  ctx.server = c.server;
+  ctx.timeout_s = c.timeout_s;
+  ctx.out_is_tty = ::isatty(STDOUT_FILENO) == 1;
+  ctx.terminal_columns = ctx.out_is_tty ? TerminalColumns() : 80;
+
+  if (*c.submit) return dem::client::RunSubmit(ctx, c.submit_options);
+  if (*c.status) return dem::client::RunStatus(ctx, c.id, c.json);
+  if (*c.list) return dem::client::RunList(ctx, c.list_options);
+  if (*c.watch) {
+    std::uint64_t from_seq = 0;
+    try {
+      from_seq = dem::client::ParseUnsigned(c.from_seq_text, "--from-seq");
+    } catch (const dem::client::UsageError& e) {
+      std::cerr << "demctl: " << e.what() << "\n";
+      return dem::client::kExitUsage;
+    }
+    return dem::client::RunWatch(ctx, c.id, from_seq);
+  }
+  if (*c.cancel) return dem::client::RunCancel(ctx, c.id);
+  if (*c.fetch) return dem::client::RunFetch(ctx, c.fetch_options);
+  return dem::client::kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"demctl: client of demd, the tumbler DEM simulation service.\n"
+               "Lengths take m, cm, mm or um (bare number = m); times take s, ms or us (bare = s)."};
+  Cli c;
+  AddGlobalOptions(app, c);
+  AddJobCommands(app, c);
+  AddFileCommands(app, c);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -158,36 +204,10 @@ int main(int argc, char** argv) {
     std::cerr << "demctl: " << e.what() << " (see demctl --help)\n";
     return dem::client::kExitUsage;
   }
-
   if (app.get_subcommands().empty()) {
     std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel, fetch "
                  "or plot (see demctl --help)\n";
     return dem::client::kExitUsage;
   }
-  if (*plot) return dem::client::RunPlot(std::cerr, plot_options);  // local: no channel
-
-  auto channel = grpc::CreateChannel(server, grpc::InsecureChannelCredentials());
-  auto stub = dem::v1::DemService::NewStub(channel);
-  dem::client::Context ctx{*stub, std::cout, std::cerr};
-  ctx.server = server;
-  ctx.timeout_s = timeout_s;
-  ctx.out_is_tty = ::isatty(STDOUT_FILENO) == 1;
-  ctx.terminal_columns = ctx.out_is_tty ? TerminalColumns() : 80;
-
-  if (*submit) return dem::client::RunSubmit(ctx, submit_options);
-  if (*status) return dem::client::RunStatus(ctx, id, json);
-  if (*list) return dem::client::RunList(ctx, list_options);
-  if (*watch) {
-    std::uint64_t from_seq = 0;
-    try {
-      from_seq = dem::client::ParseUnsigned(from_seq_text, "--from-seq");
-    } catch (const dem::client::UsageError& e) {
-      std::cerr << "demctl: " << e.what() << "\n";
-      return dem::client::kExitUsage;
-    }
-    return dem::client::RunWatch(ctx, id, from_seq);
-  }
-  if (*cancel) return dem::client::RunCancel(ctx, id);
-  if (*fetch) return dem::client::RunFetch(ctx, fetch_options);
-  return dem::client::kExitUsage;
+  return Dispatch(c);
 }

@@ -426,98 +426,115 @@ std::string XdmfText(const std::string& h5_file_name, const MeanFields& m) {
   return x;
 }
 
+namespace {
+
+Status WriteParticles(hid_t file, const RunOutput& out) {
+  H5Id g(H5Gcreate2(file, "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  const hsize_t n = out.diameter.size();
+  auto vec3 = [&](const char* name, const std::vector<double>& a) {
+    return H5Id(WriteDataset(g, name, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {n, 3}, a.data()),
+                H5Dclose);
+  };
+  H5Id p = vec3("position", out.position);
+  H5Id v = vec3("velocity", out.velocity);
+  H5Id d(WriteDataset(g, "diameter", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {n}, out.diameter.data()),
+         H5Dclose);
+  if (!p.ok() || !v.ok() || !d.ok()) return Internal("cannot write /particles");
+  AttrString(p, "units", "m");
+  AttrString(v, "units", "m/s");
+  AttrString(d, "units", "m");
+  if (out.angular_velocity.size() == 3 * n) {
+    H5Id w = vec3("angular_velocity", out.angular_velocity);
+    AttrString(w, "units", "rad/s");
+  }
+  return Status::Ok();
+}
+
+// /summary: counts, timings, the derived constants, and the scalar observables (NaN when not
+// computed or undetermined). `complete` is written last: a reader that finds complete = 1 knows
+// every other object is there.
+void WriteSummary(hid_t file, const RunOutput& out) {
+  H5Id sum(H5Gcreate2(file, "summary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  AttrInt(sum, "particle_count", out.particle_count);
+  AttrInt(sum, "wall_particle_count", out.wall_particle_count);
+  AttrInt(sum, "steps", out.steps);
+  AttrDouble(sum, "simulated_time_s", out.simulated_time_s);
+  AttrDouble(sum, "wall_time_s", out.wall_time_s);
+  AttrDouble(sum, "particle_steps_per_second", out.particle_steps_per_second);
+  AttrDouble(sum, "max_overlap_ratio", out.max_overlap_ratio);
+  AttrDouble(sum, "kinetic_energy_J", out.kinetic_energy_j);
+  AttrDouble(sum, "max_kinetic_energy_J", out.max_kinetic_energy_j);
+  AttrDouble(sum, "max_centre_radius_m", out.max_centre_radius_m);
+  AttrDouble(sum, "numerical_restitution", out.numerical_restitution);
+  AttrDouble(sum, "numerical_restitution_max", out.numerical_restitution_max);
+  AttrDouble(sum, "numerical_collision_time_s", out.numerical_collision_time_s);
+  AttrDouble(sum, "settle_time_s", out.settle_time_s);
+  AttrInt(sum, "threads", out.threads);
+  AttrDouble(sum, "dt_s", out.dt);
+  AttrDouble(sum, "kn_nominal_N_per_m", out.kn_nominal);
+  AttrDouble(sum, "gamma_n_per_s", out.gamma_n);
+  const Observables& ob = out.observables;
+  AttrDouble(sum, "angle_of_repose_deg", ob.angle_of_repose_deg());
+  AttrDouble(sum, "free_surface_z0_m", ob.bulk.angle.z0_m);
+  AttrDouble(sum, "surface_speed_m_s", ob.surface_speed_m_s());
+  AttrDouble(sum, "flowing_layer_thickness_m", ob.flowing_layer_thickness_m());
+  AttrDouble(sum, "recirculation_time_s", ob.recirculation_time_s());
+  AttrInt(sum, "recirculation_particles", ob.recirculation.particles);
+  AttrInt(sum, "complete", 1);
+}
+
+// Everything of the result file into `tmp`.
+Status WriteHdf5(const std::string& tmp, const v1::JobSpec& spec, const SimConfig& config,
+                 const RunOutput& out) {
+  H5Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) return Internal("cannot create HDF5 file " + tmp);
+  AttrString(file, "format", "dem.v1.result");
+  AttrInt(file, "format_version", 1);
+  H5Id spec_group(H5Gcreate2(file, "spec", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  WriteSpecAttributes(spec_group, spec, "");
+  Status s = Status::Ok();
+  if (config.outputs.final_particles && !out.position.empty()) s = WriteParticles(file, out);
+  if (s.ok() && config.outputs.mean_fields && out.fields.nx > 0) s = WriteFields(file, out.fields);
+  const Observables& ob = out.observables;
+  if (s.ok() && ob.computed) {
+    s = WriteProfiles(file, ob);
+    if (s.ok() && config.outputs.trajectories) s = WriteTrajectories(file, ob);
+    if (s.ok() && config.outputs.topography) s = WriteTopography(file, ob.bulk.flowing_layer);
+  }
+  if (s.ok() && config.outputs.band && ob.band_computed) s = WriteBand(file, ob.band);
+  if (!s.ok()) return s;
+  WriteSummary(file, out);
+  if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) return Internal("cannot flush " + tmp);
+  return Status::Ok();
+}
+
+// Next to the result and naming it by file name only, so the pair can be moved together.
+Status WriteXdmf(const std::string& path, const MeanFields& fields) {
+  const std::string xmf = XdmfPathFor(path);
+  const std::string xmf_tmp = xmf + ".partial";
+  {
+    std::ofstream x(xmf_tmp, std::ios::trunc);
+    x << XdmfText(std::filesystem::path(path).filename().string(), fields);
+    x.close();
+    if (!x) return Internal("cannot write " + xmf_tmp);
+  }
+  std::error_code ec;
+  std::filesystem::rename(xmf_tmp, xmf, ec);
+  if (ec) return Internal("cannot rename " + xmf_tmp + " to " + xmf + ": " + ec.message());
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const SimConfig& config,
                        const RunOutput& out) {
   const std::string tmp = path + ".partial";
   std::error_code ec;
   std::filesystem::remove(tmp, ec);
-  {
-    H5Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    if (!file.ok()) return Internal("cannot create HDF5 file " + tmp);
-    AttrString(file, "format", "dem.v1.result");
-    AttrInt(file, "format_version", 1);
-
-    H5Id spec_group(H5Gcreate2(file, "spec", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-    WriteSpecAttributes(spec_group, spec, "");
-
-    if (config.outputs.final_particles && !out.position.empty()) {
-      H5Id g(H5Gcreate2(file, "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-      const hsize_t n = out.diameter.size();
-      H5Id p(WriteDataset(g, "position", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {n, 3}, out.position.data()), H5Dclose);
-      H5Id v(WriteDataset(g, "velocity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {n, 3}, out.velocity.data()), H5Dclose);
-      H5Id d(WriteDataset(g, "diameter", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {n}, out.diameter.data()), H5Dclose);
-      if (!p.ok() || !v.ok() || !d.ok()) return Internal("cannot write /particles");
-      AttrString(p, "units", "m");
-      AttrString(v, "units", "m/s");
-      AttrString(d, "units", "m");
-      if (out.angular_velocity.size() == 3 * n) {
-        H5Id w(WriteDataset(g, "angular_velocity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {n, 3},
-                            out.angular_velocity.data()), H5Dclose);
-        AttrString(w, "units", "rad/s");
-      }
-    }
-    const bool fields = config.outputs.mean_fields && out.fields.nx > 0;
-    if (fields) {
-      Status s = WriteFields(file, out.fields);
-      if (!s.ok()) return s;
-    }
-    const Observables& ob = out.observables;
-    if (ob.computed) {
-      Status s = WriteProfiles(file, ob);
-      if (s.ok() && config.outputs.trajectories) s = WriteTrajectories(file, ob);
-      if (s.ok() && config.outputs.topography) s = WriteTopography(file, ob.bulk.flowing_layer);
-      if (!s.ok()) return s;
-    }
-    if (config.outputs.band && ob.band_computed) {
-      Status s = WriteBand(file, ob.band);
-      if (!s.ok()) return s;
-    }
-
-    H5Id sum(H5Gcreate2(file, "summary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-    AttrInt(sum, "particle_count", out.particle_count);
-    AttrInt(sum, "wall_particle_count", out.wall_particle_count);
-    AttrInt(sum, "steps", out.steps);
-    AttrDouble(sum, "simulated_time_s", out.simulated_time_s);
-    AttrDouble(sum, "wall_time_s", out.wall_time_s);
-    AttrDouble(sum, "particle_steps_per_second", out.particle_steps_per_second);
-    AttrDouble(sum, "max_overlap_ratio", out.max_overlap_ratio);
-    AttrDouble(sum, "kinetic_energy_J", out.kinetic_energy_j);
-    AttrDouble(sum, "max_kinetic_energy_J", out.max_kinetic_energy_j);
-    AttrDouble(sum, "max_centre_radius_m", out.max_centre_radius_m);
-    AttrDouble(sum, "numerical_restitution", out.numerical_restitution);
-    AttrDouble(sum, "numerical_restitution_max", out.numerical_restitution_max);
-    AttrDouble(sum, "numerical_collision_time_s", out.numerical_collision_time_s);
-    AttrDouble(sum, "settle_time_s", out.settle_time_s);
-    AttrInt(sum, "threads", out.threads);
-    AttrDouble(sum, "dt_s", out.dt);
-    AttrDouble(sum, "kn_nominal_N_per_m", out.kn_nominal);
-    AttrDouble(sum, "gamma_n_per_s", out.gamma_n);
-    // Observables: NaN when not computed (no mean fields, not asked for) or undetermined.
-    AttrDouble(sum, "angle_of_repose_deg", ob.angle_of_repose_deg());
-    AttrDouble(sum, "free_surface_z0_m", ob.bulk.angle.z0_m);
-    AttrDouble(sum, "surface_speed_m_s", ob.surface_speed_m_s());
-    AttrDouble(sum, "flowing_layer_thickness_m", ob.flowing_layer_thickness_m());
-    AttrDouble(sum, "recirculation_time_s", ob.recirculation_time_s());
-    AttrInt(sum, "recirculation_particles", ob.recirculation.particles);
-    // Written last: a reader that finds complete = 1 knows every other object is there.
-    AttrInt(sum, "complete", 1);
-    if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) return Internal("cannot flush " + tmp);
-  }
+  if (Status s = WriteHdf5(tmp, spec, config, out); !s.ok()) return s;
   std::filesystem::rename(tmp, path, ec);
   if (ec) return Internal("cannot rename " + tmp + " to " + path + ": " + ec.message());
-  if (config.outputs.mean_fields && out.fields.nx > 0) {
-    // Next to the result and naming it by file name only, so the pair can be moved together.
-    const std::string xmf = XdmfPathFor(path);
-    const std::string xmf_tmp = xmf + ".partial";
-    {
-      std::ofstream x(xmf_tmp, std::ios::trunc);
-      x << XdmfText(std::filesystem::path(path).filename().string(), out.fields);
-      x.close();
-      if (!x) return Internal("cannot write " + xmf_tmp);
-    }
-    std::filesystem::rename(xmf_tmp, xmf, ec);
-    if (ec) return Internal("cannot rename " + xmf_tmp + " to " + xmf + ": " + ec.message());
-  }
+  if (config.outputs.mean_fields && out.fields.nx > 0) return WriteXdmf(path, out.fields);
   return Status::Ok();
 }
 

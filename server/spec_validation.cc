@@ -141,98 +141,108 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
 
 }  // namespace
 
-StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits) {
-  Validator v;
-  SimConfig c;
+namespace {
+
+// An optional field: its value when set, else `fallback`; checked either way.
+double Optional(Validator& v, const char* field, bool has, double value, double fallback,
+                const Range& range) {
+  const double x = has ? value : fallback;
+  v.Check(field, x, range);
+  return x;
+}
+
+// The scene: fill, wall, speed, size, tumbler, revolutions, seed.
+void SceneFields(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   v.Check("fill", spec.fill(), {0.0, 0.7, true, false});
   c.fill = spec.fill();
   // roughness: 0 (smooth) or [0.25, 6] mm.
   if (!std::isfinite(spec.roughness()) || spec.roughness() != 0.0) {
-    v.Check("roughness", spec.roughness(), {0.00025, 0.006, false, false, "m (or 0 for a smooth wall)"});
+    v.Check("roughness", spec.roughness(),
+            {0.00025, 0.006, false, false, "m (or 0 for a smooth wall)"});
   }
   c.roughness = spec.roughness();
   v.Check("rpm", spec.rpm(), {0.5, 60.0, false, false, "rpm"});
   c.rpm = spec.rpm();
   v.Check("d", spec.d(), {0.0005, 0.008, false, false, "m"});
   c.d = spec.d();
-
-  auto opt = [&](const char* field, bool has, double value, double fallback, const Range& range) {
-    const double x = has ? value : fallback;
-    v.Check(field, x, range);
-    return x;
-  };
-  c.tumbler_radius = 0.5 * opt("tumbler_diameter", spec.has_tumbler_diameter(), spec.tumbler_diameter(),
-                               0.14, {0.02, 0.5, false, false, "m"});
-  c.warmup_revolutions = opt("warmup_revolutions", spec.has_warmup_revolutions(),
-                             spec.warmup_revolutions(), 1.0, {0.0, 1000.0});
-  c.sample_revolutions = opt("sample_revolutions", spec.has_sample_revolutions(),
-                             spec.sample_revolutions(), 1.0, {0.0, 1000.0, true, false});
+  c.tumbler_radius = 0.5 * Optional(v, "tumbler_diameter", spec.has_tumbler_diameter(),
+                                    spec.tumbler_diameter(), 0.14, {0.02, 0.5, false, false, "m"});
+  c.warmup_revolutions = Optional(v, "warmup_revolutions", spec.has_warmup_revolutions(),
+                                  spec.warmup_revolutions(), 1.0, {0.0, 1000.0});
+  c.sample_revolutions = Optional(v, "sample_revolutions", spec.has_sample_revolutions(),
+                                  spec.sample_revolutions(), 1.0, {0.0, 1000.0, true, false});
   c.seed = spec.has_seed() ? spec.seed() : 1;
-  FidelityPreset preset = FidelityPreset::kReference;
+}
+
+FidelityPreset PresetOf(const v1::JobSpec& spec, Validator& v) {
   switch (spec.fidelity()) {
     case v1::FIDELITY_UNSPECIFIED:
-    case v1::FIDELITY_REFERENCE:
-      break;
-    case v1::FIDELITY_BALANCED:
-      preset = FidelityPreset::kBalanced;
-      break;
-    case v1::FIDELITY_FAST:
-      preset = FidelityPreset::kFast;
-      break;
+    case v1::FIDELITY_REFERENCE: return FidelityPreset::kReference;
+    case v1::FIDELITY_BALANCED: return FidelityPreset::kBalanced;
+    case v1::FIDELITY_FAST: return FidelityPreset::kFast;
     default:
       v.Fail("fidelity = " + std::to_string(static_cast<int>(spec.fidelity())) +
              " is not one of REFERENCE (1), BALANCED (2), FAST (3)");
+      return FidelityPreset::kReference;
   }
+}
+
+// The contact law's numerics (from the preset unless given) and the material.
+void NumericsAndMaterial(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
+  const FidelityPreset preset = PresetOf(spec, v);
   const NumericalSetting numerics = PresetSetting(preset);
-  c.collision_time = opt("collision_time", spec.has_collision_time(), spec.collision_time(),
-                         numerics.collision_time, {1e-5, 1e-2, false, false, "s"});
-  // The lower end of dt_fraction is a stability limit, checked with its explanation below.
-  c.dt_fraction = opt("dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(),
-                      numerics.dt_fraction, {1.0, 1000.0});
-  c.restitution = opt("restitution", spec.has_restitution(), spec.restitution(), 0.87, {0.0, 1.0, true});
-  c.friction = opt("friction", spec.has_friction(), spec.friction(), 0.7, {0.0, 2.0});
-  c.wall_friction = opt("wall_friction", spec.has_wall_friction(), spec.wall_friction(), c.friction,
-                        {0.0, 2.0});
-  c.density = opt("density", spec.has_density(), spec.density(), 1308.0, {100.0, 20000.0, false, false,
-                                                                          "kg/m^3"});
-  c.packing = opt("packing", spec.has_packing(), spec.packing(), 0.6, {0.3, 0.74});
-  c.polydispersity = opt("polydispersity", spec.has_polydispersity(), spec.polydispersity(), 0.05,
-                         {0.0, 0.2});
-  // A preset's collision time is capped at the scene's stable limit (core/scene/fidelity.h); an explicit
-  // collision_time is taken as given and checked below.
+  c.collision_time = Optional(v, "collision_time", spec.has_collision_time(),
+                              spec.collision_time(), numerics.collision_time,
+                              {1e-5, 1e-2, false, false, "s"});
+  // The lower end of dt_fraction is a stability limit, checked with its explanation later.
+  c.dt_fraction = Optional(v, "dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(),
+                           numerics.dt_fraction, {1.0, 1000.0});
+  c.restitution = Optional(v, "restitution", spec.has_restitution(), spec.restitution(), 0.87,
+                           {0.0, 1.0, true});
+  c.friction = Optional(v, "friction", spec.has_friction(), spec.friction(), 0.7, {0.0, 2.0});
+  c.wall_friction = Optional(v, "wall_friction", spec.has_wall_friction(), spec.wall_friction(),
+                             c.friction, {0.0, 2.0});
+  c.density = Optional(v, "density", spec.has_density(), spec.density(), 1308.0,
+                       {100.0, 20000.0, false, false, "kg/m^3"});
+  c.packing = Optional(v, "packing", spec.has_packing(), spec.packing(), 0.6, {0.3, 0.74});
+  c.polydispersity = Optional(v, "polydispersity", spec.has_polydispersity(),
+                              spec.polydispersity(), 0.05, {0.0, 0.2});
+  // A preset's collision time is capped at the scene's stable limit (core/scene/fidelity.h); an
+  // explicit collision_time is taken as given and checked later.
   if (!spec.has_collision_time() && v.status().ok())
     c.collision_time = PresetSetting(preset, c).collision_time;
-  c.settle_time = opt("settle_time", spec.has_settle_time(), spec.settle_time(), 1.0,
-                      {0.01, 10.0, false, false, "s"});
+}
+
+// Never more than the job's share of the cores: the engine's threads meet at barriers every step,
+// and a thread that has to wait for a core stalls all the others (measured 20x slower).
+void Threads(const v1::JobSpec& spec, const ServerLimits& limits, Validator& v, SimConfig& c) {
   const double threads = spec.has_threads() ? spec.threads() : 0;
   v.Check("threads", threads, {0, 256});
-  // Never more than the job's share of the cores: the engine's threads meet at barriers every step,
-  // and a thread that has to wait for a core stalls all the others (measured 20x slower).
   c.threads = threads == 0 ? limits.hardware_threads
-                           : std::min(static_cast<int>(threads), std::max(1, limits.hardware_threads));
+                           : std::min(static_cast<int>(threads),
+                                      std::max(1, limits.hardware_threads));
+}
 
+void Outputs(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   const v1::OutputSpec& o = spec.outputs();
   c.outputs.final_particles = o.has_final_particles() ? o.final_particles() : true;
   c.outputs.mean_fields = o.has_mean_fields() ? o.mean_fields() : true;
   if (v.status().ok()) {
     const double lo = 0.5 * c.d;
-    c.outputs.grid_cell = opt("outputs.grid_cell", o.has_grid_cell(), o.grid_cell(),
-                              std::clamp(2.0 * c.d, lo, 0.02), {lo, 0.02, false, false, "m"});
+    c.outputs.grid_cell = Optional(v, "outputs.grid_cell", o.has_grid_cell(), o.grid_cell(),
+                                   std::clamp(2.0 * c.d, lo, 0.02), {lo, 0.02, false, false, "m"});
   }
-  c.outputs.frame_interval = opt("outputs.frame_interval", o.has_frame_interval(), o.frame_interval(),
-                                 0.25, {0.01, 100.0, false, false, "s"});
+  c.outputs.frame_interval = Optional(v, "outputs.frame_interval", o.has_frame_interval(),
+                                      o.frame_interval(), 0.25, {0.01, 100.0, false, false, "s"});
   ObservableChoices(o, c, v);
-  if (spec.name().size() > 200) v.Fail("name is " + std::to_string(spec.name().size()) +
-                                       " characters long; at most 200 are allowed");
-  if (!v.status().ok()) return v.status();
+}
 
-  // Numerics the ranges alone do not catch: refused here, with the nearest stable setting, rather
-  // than queued to be stopped by a guard (core/scene/fidelity.h).
+// What the ranges alone do not catch: numerics refused here with the nearest stable setting,
+// rather than queued to be stopped by a guard (core/scene/fidelity.h); geometry; the job's size.
+Status CheckDerived(const SimConfig& c, const ServerLimits& limits) {
   if (limits.check_fidelity) {
     if (Status f = CheckFidelity(c); !f.ok()) return f;
   }
-
-  // Geometry that the ranges alone do not catch.
   if (c.d > 0.25 * c.tumbler_radius) {
     return InvalidArgument("d = " + Fmt(c.d) + " m is too large for tumbler_diameter = " +
                            Fmt(2 * c.tumbler_radius) + " m: d must be at most tumbler_diameter / 8");
@@ -243,8 +253,9 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
                            " m; raise fill or lower d");
   }
   if (n > limits.max_bed_particles) {
-    return InvalidArgument("particle count " + std::to_string(n) + " (from fill, d, tumbler_diameter, packing)"
-                           " is above this server's limit of " + std::to_string(limits.max_bed_particles) +
+    return InvalidArgument("particle count " + std::to_string(n) +
+                           " (from fill, d, tumbler_diameter, packing) is above this server's "
+                           "limit of " + std::to_string(limits.max_bed_particles) +
                            " (demd --max-particles); lower fill or raise d");
   }
   const int64_t nw = EstimatedWallParticleCount(c);
@@ -254,6 +265,25 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
                            std::to_string(limits.max_wall_particles) +
                            " (demd --max-wall-particles); raise roughness");
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits) {
+  Validator v;
+  SimConfig c;
+  SceneFields(spec, v, c);
+  NumericsAndMaterial(spec, v, c);
+  c.settle_time = Optional(v, "settle_time", spec.has_settle_time(), spec.settle_time(), 1.0,
+                           {0.01, 10.0, false, false, "s"});
+  Threads(spec, limits, v, c);
+  Outputs(spec, v, c);
+  if (spec.name().size() > 200)
+    v.Fail("name is " + std::to_string(spec.name().size()) +
+           " characters long; at most 200 are allowed");
+  if (!v.status().ok()) return v.status();
+  if (Status s = CheckDerived(c, limits); !s.ok()) return s;
   return c;
 }
 

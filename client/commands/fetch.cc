@@ -78,6 +78,80 @@ class TempFile {
   std::string path_;
 };
 
+// What has arrived so far, over every resumed stream.
+struct Download {
+  Sha256 sha;
+  std::int64_t written = 0;
+  std::optional<std::int64_t> total;
+  std::string expected_sha;
+};
+
+// Why a stream was abandoned (empty: it was not), and the exit code that goes with it.
+struct StreamError {
+  std::string why;
+  int code = kExitJobFailed;
+};
+
+// Appends the stream's chunks to the temporary file; stops at the first chunk that does not fit
+// what came before. `got_data`: whether any chunk arrived.
+StreamError ReadChunks(grpc::ClientReaderInterface<dem::v1::ResultChunk>& reader,
+                       const TempFile& temp, Download& dl, bool& got_data) {
+  dem::v1::ResultChunk chunk;
+  while (reader.Read(&chunk)) {
+    got_data = true;
+    if (!dl.total) {
+      dl.total = chunk.total_size();
+      dl.expected_sha = chunk.sha256();
+    } else if (chunk.total_size() != *dl.total || chunk.sha256() != dl.expected_sha) {
+      return {"the server changed the file's size or SHA-256 during the transfer"};
+    }
+    if (chunk.offset() != dl.written) {
+      return {"chunk at offset " + std::to_string(chunk.offset()) + ", expected " +
+              std::to_string(dl.written)};
+    }
+    if (dl.written + static_cast<std::int64_t>(chunk.data().size()) > *dl.total)
+      return {"the server sent more than the announced " + std::to_string(*dl.total) + " bytes"};
+    if (!WriteAll(temp.fd(), chunk.data()))
+      return {"cannot write " + temp.path() + ": " + std::strerror(errno), kExitLocalIo};
+    dl.sha.Update(chunk.data());
+    dl.written += static_cast<std::int64_t>(chunk.data().size());
+  }
+  return {};
+}
+
+// Size and SHA-256 of the whole download against what the server announced; the file is moved
+// into place only if both match.
+int VerifyAndCommit(Context& ctx, const std::string& action, const std::string& target,
+                    Download& dl, TempFile& temp) {
+  if (!dl.total)
+    return Fail(ctx, action + ": the server sent no data; nothing written", kExitJobFailed);
+  if (dl.written != *dl.total) {
+    return Fail(ctx, action + ": size mismatch: received " + std::to_string(dl.written) +
+                         " bytes, the server announced " + std::to_string(*dl.total) +
+                         "; nothing written to " + target,
+                kExitJobFailed);
+  }
+  const std::string actual_sha = dl.sha.HexDigest();
+  std::string expected_lower = dl.expected_sha;
+  std::transform(expected_lower.begin(), expected_lower.end(), expected_lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (actual_sha != expected_lower) {
+    return Fail(ctx, action + ": SHA-256 mismatch: received " + actual_sha +
+                         ", the server announced " +
+                         (dl.expected_sha.empty() ? "(none)" : dl.expected_sha) +
+                         "; nothing written to " + target,
+                kExitJobFailed);
+  }
+  if (!temp.Commit(target)) {
+    return Fail(ctx, action + ": cannot move the download to " + target + ": " +
+                         std::strerror(errno),
+                kExitLocalIo);
+  }
+  ctx.out << target << ": " << dl.written << " bytes, sha256 " << actual_sha << " (verified)\n";
+  ctx.out.flush();
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunFetch(Context& ctx, const FetchOptions& options) {
@@ -89,63 +163,29 @@ int RunFetch(Context& ctx, const FetchOptions& options) {
                          std::strerror(errno),
                 kExitLocalIo);
   }
-
-  Sha256 sha;
-  std::int64_t written = 0;
-  std::optional<std::int64_t> total;
-  std::string expected_sha;
+  Download dl;
   int failures = 0;
   for (;;) {
     grpc::ClientContext call;
     dem::v1::FetchResultRequest request;
     request.set_id(options.id);
-    request.set_offset(written);  // resumes a broken download where it stopped
+    request.set_offset(dl.written);  // resumes a broken download where it stopped
     auto reader = ctx.stub.FetchResult(&call, request);
-    dem::v1::ResultChunk chunk;
-    std::string bad;  // why the stream was abandoned
-    int bad_code = kExitJobFailed;
     bool got_data = false;
-    while (reader->Read(&chunk)) {
-      got_data = true;
-      if (!total) {
-        total = chunk.total_size();
-        expected_sha = chunk.sha256();
-      } else if (chunk.total_size() != *total || chunk.sha256() != expected_sha) {
-        bad = "the server changed the file's size or SHA-256 during the transfer";
-        break;
-      }
-      if (chunk.offset() != written) {
-        bad = "chunk at offset " + std::to_string(chunk.offset()) + ", expected " +
-              std::to_string(written);
-        break;
-      }
-      if (written + static_cast<std::int64_t>(chunk.data().size()) > *total) {
-        bad = "the server sent more than the announced " + std::to_string(*total) + " bytes";
-        break;
-      }
-      if (!WriteAll(temp.fd(), chunk.data())) {
-        bad = "cannot write " + temp.path() + ": " + std::strerror(errno);
-        bad_code = kExitLocalIo;
-        break;
-      }
-      sha.Update(chunk.data());
-      written += static_cast<std::int64_t>(chunk.data().size());
-    }
-    if (!bad.empty()) {
+    const StreamError bad = ReadChunks(*reader, temp, dl, got_data);
+    if (!bad.why.empty()) {
       call.TryCancel();
       reader->Finish();
-      return Fail(ctx, action + ": " + bad + "; nothing written to " + target, bad_code);
+      return Fail(ctx, action + ": " + bad.why + "; nothing written to " + target, bad.code);
     }
     const grpc::Status status = reader->Finish();
     if (status.ok()) break;
     if (got_data) failures = 0;
-    if (!IsTransient(status) || !total ||
-        failures >= ctx.max_reconnects) {
+    if (!IsTransient(status) || !dl.total || failures >= ctx.max_reconnects)
       return FailStatus(ctx, action, status);
-    }
     ++failures;
     ctx.err << "demctl: " << action << ": stream broken (" << status.error_message()
-            << "), resuming at byte " << written << " (attempt " << failures << " of "
+            << "), resuming at byte " << dl.written << " (attempt " << failures << " of "
             << ctx.max_reconnects << ")\n";
     ctx.err.flush();
     std::this_thread::sleep_for(Backoff(ctx, failures));
@@ -153,31 +193,7 @@ int RunFetch(Context& ctx, const FetchOptions& options) {
     const grpc::Status probe = GetJob(ctx, options.id, &job, /*wait_for_server=*/true);
     if (!probe.ok()) return FailReconnect(ctx, action, probe);
   }
-
-  if (!total) return Fail(ctx, action + ": the server sent no data; nothing written", kExitJobFailed);
-  if (written != *total) {
-    return Fail(ctx, action + ": size mismatch: received " + std::to_string(written) +
-                         " bytes, the server announced " + std::to_string(*total) +
-                         "; nothing written to " + target,
-                kExitJobFailed);
-  }
-  const std::string actual_sha = sha.HexDigest();
-  std::string expected_lower = expected_sha;
-  std::transform(expected_lower.begin(), expected_lower.end(), expected_lower.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (actual_sha != expected_lower) {
-    return Fail(ctx, action + ": SHA-256 mismatch: received " + actual_sha + ", the server announced " +
-                         (expected_sha.empty() ? "(none)" : expected_sha) + "; nothing written to " +
-                         target,
-                kExitJobFailed);
-  }
-  if (!temp.Commit(target)) {
-    return Fail(ctx, action + ": cannot move the download to " + target + ": " + std::strerror(errno),
-                kExitLocalIo);
-  }
-  ctx.out << target << ": " << written << " bytes, sha256 " << actual_sha << " (verified)\n";
-  ctx.out.flush();
-  return kExitOk;
+  return VerifyAndCommit(ctx, action, target, dl, temp);
 }
 
 }  // namespace dem::client

@@ -76,18 +76,29 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
   for (size_t i = 0; i < n; ++i) r_max = std::max(r_max, p.radius[i]);
   grid_.Bin(p.x, 2.0 * r_max + skin_);
 
-  std::vector<uint32_t> old_start, old_j;
-  std::vector<Vec3> old_zeta;
+  OldList old;
   if (keep_history_) {
-    old_start.swap(start_);
-    old_j.swap(j_);
-    old_zeta.swap(zeta_);
+    old.start.swap(start_);
+    old.j.swap(j_);
+    old.zeta.swap(zeta_);
   }
-
-  // Each thread takes a contiguous block of rows; rows are concatenated in thread order, so the list
-  // does not depend on the thread count.
   std::vector<uint32_t> count(n, 0);
   std::vector<std::vector<uint32_t>> cols(threads);
+  FindRows(p, threads, count, cols);
+  PackRows(count, cols);
+  const std::vector<uint32_t> touch_count = MarkTouching(p, previous_index, old, threads);
+  work_.assign(n + 1, 0);
+  for (size_t i = 0; i < n; ++i)
+    work_[i + 1] = work_[i] + kRowWeight + count[i] + kTouchingWeight * touch_count[i];
+  x_ref_ = p.x;
+  ++builds_;
+}
+
+// Each thread takes a contiguous block of rows; rows are concatenated in thread order, so the list
+// does not depend on the thread count.
+void NeighborList::FindRows(const Particles& p, int threads, std::vector<uint32_t>& count,
+                            std::vector<std::vector<uint32_t>>& cols) const {
+  const size_t n = p.size();
   const CellGrid& g = grid_;
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
@@ -119,31 +130,36 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
       count[i] = static_cast<uint32_t>(mine.size() - row_begin);
     }
   }
+}
 
+void NeighborList::PackRows(const std::vector<uint32_t>& count,
+                            const std::vector<std::vector<uint32_t>>& cols) {
+  const size_t n = count.size();
   start_.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i) start_[i + 1] = start_[i] + count[i];
   j_.resize(start_[n]);
-  {
-    size_t offset = 0;
-    for (int t = 0; t < threads; ++t) {
-      std::copy(cols[t].begin(), cols[t].end(), j_.begin() + offset);
-      offset += cols[t].size();
-    }
+  size_t offset = 0;
+  for (const std::vector<uint32_t>& rows : cols) {
+    std::copy(rows.begin(), rows.end(), j_.begin() + offset);
+    offset += rows.size();
   }
   reach_.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i) {  // rows are sorted: a row's last column is its largest
     reach_[i + 1] =
         start_[i + 1] > start_[i] ? std::max(reach_[i], j_[start_[i + 1] - 1] + 1) : reach_[i];
   }
+}
 
-  // Pairs touching now: counted for the thread split (work_), and with history they get their
-  // flag and, if they were listed before, their spring.
+std::vector<uint32_t> NeighborList::MarkTouching(const Particles& p,
+                                                 const std::vector<uint32_t>& previous_index,
+                                                 const OldList& old, int threads) {
+  const size_t n = p.size();
   std::vector<uint32_t> touch_count(n, 0);
   if (keep_history_) {
     zeta_.assign(j_.size(), Vec3::Zero());
     touching_.assign(j_.size(), 0);
   }
-  const bool have_old = keep_history_ && !old_j.empty();
+  const bool have_old = keep_history_ && !old.j.empty();
   const bool same_index = previous_index.empty();
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
   for (int64_t ii = 0; ii < static_cast<int64_t>(n); ++ii) {
@@ -162,17 +178,13 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
       const uint32_t oj = same_index ? j : previous_index[j];
       // The history is the displacement of the lower index relative to the higher one.
       if (oi < oj) {
-        if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oi, oj)) zeta_[s] = *h;
+        if (const Vec3* h = FindHistory(old.start, old.j, old.zeta, oi, oj)) zeta_[s] = *h;
       } else {
-        if (const Vec3* h = FindHistory(old_start, old_j, old_zeta, oj, oi)) zeta_[s] = -*h;
+        if (const Vec3* h = FindHistory(old.start, old.j, old.zeta, oj, oi)) zeta_[s] = -*h;
       }
     }
   }
-  work_.assign(n + 1, 0);
-  for (size_t i = 0; i < n; ++i)
-    work_[i + 1] = work_[i] + kRowWeight + count[i] + kTouchingWeight * touch_count[i];
-  x_ref_ = p.x;
-  ++builds_;
+  return touch_count;
 }
 
 }  // namespace dem

@@ -92,6 +92,23 @@ class NeighborList {
   void AddRowWork(const std::vector<uint32_t>& extra);
 
  private:
+  // The list of the last build, whose springs the new one inherits.
+  struct OldList {
+    std::vector<uint32_t> start, j;
+    std::vector<Vec3> zeta;
+  };
+  // Candidates j > i within r_i + r_j + skin of each row i, sorted, one block of rows per thread;
+  // count[i] is row i's length.
+  void FindRows(const Particles& p, int threads, std::vector<uint32_t>& count,
+                std::vector<std::vector<uint32_t>>& cols) const;
+  // start_, j_ and reach_ from the rows, concatenated in thread order.
+  void PackRows(const std::vector<uint32_t>& count,
+                const std::vector<std::vector<uint32_t>>& cols);
+  // Pairs touching now: their count per row (for the thread split), and with history their flag
+  // and, if they were listed before, their spring. Returns the counts.
+  std::vector<uint32_t> MarkTouching(const Particles& p, const std::vector<uint32_t>& previous_index,
+                                     const OldList& old, int threads);
+
   double skin_;
   bool keep_history_;
   int64_t builds_ = 0;
