@@ -6,12 +6,12 @@
 //   (--theta: wall angle of a cached state made elsewhere, e.g. from a job's /particles;
 //    --spin-up S: first rotate the settled bed for S seconds at tc/10, cached per wall, see SpinUp)
 //
-// The bed is placed as a job places it (core/scene/bed_placement.h) and settled at the reference stiffness
-// (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same springs, so
-// switching to tc/50 afterwards releases nothing, at a fifth of the settling cost. The settled state
-// is cached in DIR (key: d, fill, seed) and shared by the smooth and rough runs and by every thread
-// count. The timed world then rotates at 15 rpm at dt = tc/50: `--warm-steps` untimed, `--steps`
-// timed. Prints one JSON line.
+// The bed is placed as a job places it (core/scene/bed_placement.h) and settled at the reference
+// stiffness (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same
+// springs, so switching to tc/50 afterwards releases nothing, at a fifth of the settling cost. The
+// settled state is cached in DIR (key: d, fill, seed) and shared by the smooth and rough runs and
+// by every thread count. The timed world then rotates at 15 rpm at dt = tc/50: `--warm-steps`
+// untimed, `--steps` timed. Prints one JSON line.
 //
 // Memory: VmHWM (peak resident set) is reset through /proc/self/clear_refs once the cache is loaded
 // and the rough wall generated, so the figure counts what the world allocates for the bed (lists,
@@ -31,11 +31,11 @@
 #include <vector>
 
 #include "core/engine/rough_wall.h"
-#include "core/scene/rough_wall_generator.h"
-#include "core/scene/bed_placement.h"
-#include "core/scene/sim_config.h"
 #include "core/engine/species.h"
 #include "core/engine/world.h"
+#include "core/scene/bed_placement.h"
+#include "core/scene/rough_wall_generator.h"
+#include "core/scene/sim_config.h"
 
 namespace {
 
@@ -46,7 +46,7 @@ struct Args {
   int threads = 1;
   long steps = 2000, warm_steps = 1000;
   double skin_fraction = 0.2;
-  double theta = 0.0;  // wall angle of the cached state, rad
+  double theta = 0.0;    // wall angle of the cached state, rad
   double spin_up = 0.0;  // s of rotation at tc/10 before the timed run (cached)
   int reorder_every = 10;
   std::string cache = ".";
@@ -80,7 +80,8 @@ bool Load(const std::string& path, State* s) {
   s->diameter.resize(n);
   in.read(reinterpret_cast<char*>(s->x.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
   in.read(reinterpret_cast<char*>(s->v.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
-  in.read(reinterpret_cast<char*>(s->diameter.data()), static_cast<std::streamsize>(n * sizeof(double)));
+  in.read(reinterpret_cast<char*>(s->diameter.data()),
+          static_cast<std::streamsize>(n * sizeof(double)));
   if (!in) return false;
   // A spun-up state goes on with the spins and the wall angle.
   std::vector<Vec3> w(n);
@@ -100,12 +101,15 @@ void Save(const std::string& path, const State& s) {
     std::ofstream out(tmp, std::ios::binary);
     const uint64_t n = s.x.size();
     out.write(reinterpret_cast<const char*>(&n), sizeof n);
-    out.write(reinterpret_cast<const char*>(s.x.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
-    out.write(reinterpret_cast<const char*>(s.v.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+    out.write(reinterpret_cast<const char*>(s.x.data()),
+              static_cast<std::streamsize>(n * sizeof(Vec3)));
+    out.write(reinterpret_cast<const char*>(s.v.data()),
+              static_cast<std::streamsize>(n * sizeof(Vec3)));
     out.write(reinterpret_cast<const char*>(s.diameter.data()),
               static_cast<std::streamsize>(n * sizeof(double)));
     if (!s.w.empty()) {
-      out.write(reinterpret_cast<const char*>(s.w.data()), static_cast<std::streamsize>(n * sizeof(Vec3)));
+      out.write(reinterpret_cast<const char*>(s.w.data()),
+                static_cast<std::streamsize>(n * sizeof(Vec3)));
       out.write(reinterpret_cast<const char*>(&s.theta), sizeof s.theta);
     }
   }
@@ -308,7 +312,7 @@ int main(int argc, char** argv) {
       static_cast<long long>(builds), builds > 0 ? static_cast<double>(a.steps) / builds : 0.0,
       static_cast<double>(world.neighbor_list().pair_count()) / static_cast<double>(n),
       static_cast<double>(touching) / static_cast<double>(n),
-      1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n), world.TakeMaxOverlapRatio(),
-      static_cast<unsigned long long>(hash));
+      1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n),
+      world.TakeMaxOverlapRatio(), static_cast<unsigned long long>(hash));
   return 0;
 }

@@ -1,6 +1,6 @@
-// Rough-wall generator benchmark (SPEC "Walls", R = 7 cm): for each d_w, the wall count, its fraction
-// of the hexagonal count, the exact minimum centre distance over d_w, the generation time and the
-// time to bin the wall in a RoughWall grid (query radius (2 mm + d_w) / 2, a 2 mm bed).
+// Rough-wall generator benchmark (SPEC "Walls", R = 7 cm): for each d_w, the wall count, its
+// fraction of the hexagonal count, the exact minimum centre distance over d_w, the generation time
+// and the time to bin the wall in a RoughWall grid (query radius (2 mm + d_w) / 2, a 2 mm bed).
 //   dem_wallgen_bench [seed] [dw_mm ...]     default: seed 1, d_w = 0.25 0.5 1 2 4 6 mm
 // The minimum distance comes from the RoughWall grid, which the tests check against brute force and
 // which shares no code with the generator's own search.

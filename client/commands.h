@@ -18,14 +18,14 @@ namespace dem::client {
 // The exit-code contract of demctl (also printed by ExitCodeHelp()).
 enum ExitCode : int {
   kExitOk = 0,
-  kExitJobFailed = 1,        // watched job ended FAILED or CANCELLED; fetched file failed verification
-  kExitUsage = 2,            // bad command line, flag value, unit or --spec file
-  kExitUnavailable = 3,      // server unreachable (UNAVAILABLE) or no answer in time (DEADLINE_EXCEEDED)
-  kExitNotFound = 4,         // NOT_FOUND: no such job
-  kExitRejected = 5,         // INVALID_ARGUMENT, OUT_OF_RANGE or RESOURCE_EXHAUSTED from the server
-  kExitPrecondition = 6,     // FAILED_PRECONDITION: e.g. fetch of an unfinished job, cancel of an ended one
-  kExitLocalIo = 7,          // cannot write the output file of fetch
-  kExitServerError = 8,      // any other gRPC error (INTERNAL, UNIMPLEMENTED, ...)
+  kExitJobFailed = 1,     // watched job ended FAILED or CANCELLED; fetched file failed verification
+  kExitUsage = 2,         // bad command line, flag value, unit or --spec file
+  kExitUnavailable = 3,   // server unreachable, or no answer in time (DEADLINE_EXCEEDED)
+  kExitNotFound = 4,      // NOT_FOUND: no such job
+  kExitRejected = 5,      // INVALID_ARGUMENT, OUT_OF_RANGE or RESOURCE_EXHAUSTED from the server
+  kExitPrecondition = 6,  // FAILED_PRECONDITION: fetch of an unfinished job, cancel of an ended one
+  kExitLocalIo = 7,       // cannot write the output file of fetch
+  kExitServerError = 8,   // any other gRPC error (INTERNAL, UNIMPLEMENTED, ...)
 };
 
 // Footer text for `demctl --help`: the exit codes above, one per line.
@@ -66,7 +66,8 @@ struct SpecFlags {
 };
 
 // Parses a JobSpec in protobuf's JSON mapping (proto or lowerCamel field names; unknown fields are
-// errors so typos are not silently dropped). `source` names the file in messages. Throws UsageError.
+// errors so typos are not silently dropped). `source` names the file in messages. Throws
+// UsageError.
 dem::v1::JobSpec ParseSpecJson(std::string_view json, std::string_view source);
 
 // The --spec file (if any) first, then every given flag over it. Without --spec, --fill, --rpm and

@@ -50,9 +50,9 @@ std::string_view StateName(JobState state) {
 }
 
 std::optional<JobState> ParseStateName(std::string_view name) {
-  for (JobState s : {dem::v1::JOB_STATE_QUEUED, dem::v1::JOB_STATE_RUNNING,
-                     dem::v1::JOB_STATE_SUCCEEDED, dem::v1::JOB_STATE_FAILED,
-                     dem::v1::JOB_STATE_CANCELLED}) {
+  for (JobState s :
+       {dem::v1::JOB_STATE_QUEUED, dem::v1::JOB_STATE_RUNNING, dem::v1::JOB_STATE_SUCCEEDED,
+        dem::v1::JOB_STATE_FAILED, dem::v1::JOB_STATE_CANCELLED}) {
     if (StateName(s) == name) return s;
   }
   return std::nullopt;
@@ -119,8 +119,8 @@ std::string FormatUnixTime(double unix_s, bool utc) {
 
 double ProgressPercent(const dem::v1::Progress& progress) {
   if (progress.total_steps() <= 0) return 0;
-  const double p = 100.0 * static_cast<double>(progress.step()) /
-                   static_cast<double>(progress.total_steps());
+  const double p =
+      100.0 * static_cast<double>(progress.step()) / static_cast<double>(progress.total_steps());
   return std::clamp(p, 0.0, 100.0);
 }
 
@@ -172,8 +172,9 @@ std::string FormatJobSummary(const Job& job) {
     if (job.state() == dem::v1::JOB_STATE_SUCCEEDED) {
       row("progress", Printf("done, %lld steps", static_cast<long long>(p.step())));
     } else {
-      row("progress", Printf("%.1f%%  step %lld of %lld", ProgressPercent(p),
-                             static_cast<long long>(p.step()), static_cast<long long>(p.total_steps())));
+      row("progress",
+          Printf("%.1f%%  step %lld of %lld", ProgressPercent(p), static_cast<long long>(p.step()),
+                 static_cast<long long>(p.total_steps())));
     }
     std::string time = Printf("simulated %.3f s, wall %s", p.simulated_time_s(),
                               FormatDuration(p.wall_time_s()).c_str());
@@ -186,15 +187,18 @@ std::string FormatJobSummary(const Job& job) {
   }
   row("particles", Printf("%lld bed, %lld wall", static_cast<long long>(job.particle_count()),
                           static_cast<long long>(job.wall_particle_count())));
-  std::string spec_line = Printf("fill %g, rpm %g, d %s, ", spec.fill(), spec.rpm(),
-                                 FormatLength(spec.d()).c_str());
-  spec_line += spec.roughness() == 0 ? "smooth wall" : "roughness " + FormatLength(spec.roughness());
-  if (spec.has_tumbler_diameter()) spec_line += ", tumbler " + FormatLength(spec.tumbler_diameter());
+  std::string spec_line =
+      Printf("fill %g, rpm %g, d %s, ", spec.fill(), spec.rpm(), FormatLength(spec.d()).c_str());
+  spec_line +=
+      spec.roughness() == 0 ? "smooth wall" : "roughness " + FormatLength(spec.roughness());
+  if (spec.has_tumbler_diameter())
+    spec_line += ", tumbler " + FormatLength(spec.tumbler_diameter());
   row("spec", spec_line);
   if (!job.message().empty()) row("message", job.message());
   if (job.state() == dem::v1::JOB_STATE_SUCCEEDED || job.result_size_bytes() > 0) {
-    row("result", Printf("%lld bytes (%s), sha256 %s", static_cast<long long>(job.result_size_bytes()),
-                         FormatBytes(job.result_size_bytes()).c_str(), job.result_sha256().c_str()));
+    row("result",
+        Printf("%lld bytes (%s), sha256 %s", static_cast<long long>(job.result_size_bytes()),
+               FormatBytes(job.result_size_bytes()).c_str(), job.result_sha256().c_str()));
   }
   row("created", FormatUnixTime(job.created_unix_s()));
   if (job.started_unix_s() > 0) row("started", FormatUnixTime(job.started_unix_s()));

@@ -8,12 +8,12 @@
 #include <memory>
 #include <string>
 
-#include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
+#include <CLI/CLI.hpp>
 
 #include "client/commands.h"
-#include "common/version.h"
 #include "client/units.h"
+#include "common/version.h"
 
 namespace {
 
@@ -32,12 +32,14 @@ int TerminalColumns() {
 // A value flag kept as text (units are parsed later, with demctl's own messages).
 void AddText(CLI::App* app, const std::string& name, const std::string& type,
              std::optional<std::string>& target, const std::string& help) {
-  app->add_option_function<std::string>(name, [&target](const std::string& v) { target = v; }, help)
+  app->add_option_function<std::string>(
+         name, [&target](const std::string& v) { target = v; }, help)
       ->type_name(type);
 }
 
 void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
-  submit->add_option_function<std::string>(
+  submit
+      ->add_option_function<std::string>(
           "--spec", [&f](const std::string& v) { f.spec_file = v; },
           "JobSpec in protobuf JSON ('-' = stdin); flags given alongside override its fields")
       ->type_name("FILE");
@@ -50,23 +52,34 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--warmup-revolutions", "NUMBER", f.warmup_revolutions, "[0, 1000]; default 1");
   AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions, "(0, 1000]; default 1");
   AddText(submit, "--seed", "UINT", f.seed, "random seed, unsigned integer; default 1");
-  AddText(submit, "--collision-time", "TIME", f.collision_time, "binary collision time, [10us, 10ms] and at most the scene's stable limit; default from --fidelity (reference: 1e-4s)");
+  AddText(submit, "--collision-time", "TIME", f.collision_time,
+          "binary collision time, [10us, 10ms] and at most the scene's stable limit; default from "
+          "--fidelity (reference: 1e-4s)");
   AddText(submit, "--dt-fraction", "NUMBER", f.dt_fraction,
           "collision time / time step, [10, 1000]; default from --fidelity (reference: 50)");
   AddText(submit, "--fidelity", "NAME", f.fidelity,
           "reference (tc 1e-4 s, tc/50), balanced (1e-4 s, tc/10) or fast (5e-4 s, tc/10); "
           "--collision-time and --dt-fraction override it; default reference");
-  AddText(submit, "--restitution", "NUMBER", f.restitution, "normal restitution, (0, 1]; default 0.87");
-  AddText(submit, "--friction", "NUMBER", f.friction, "particle-particle friction, [0, 2]; default 0.7");
-  AddText(submit, "--wall-friction", "NUMBER", f.wall_friction, "particle-wall friction, [0, 2]; default = friction");
+  AddText(submit, "--restitution", "NUMBER", f.restitution,
+          "normal restitution, (0, 1]; default 0.87");
+  AddText(submit, "--friction", "NUMBER", f.friction,
+          "particle-particle friction, [0, 2]; default 0.7");
+  AddText(submit, "--wall-friction", "NUMBER", f.wall_friction,
+          "particle-wall friction, [0, 2]; default = friction");
   AddText(submit, "--density", "NUMBER", f.density, "kg/m^3, [100, 20000]; default 1308");
-  AddText(submit, "--packing", "NUMBER", f.packing, "settled bulk packing fraction, [0.3, 0.74]; default 0.6");
-  AddText(submit, "--polydispersity", "NUMBER", f.polydispersity, "relative half width of sizes, [0, 0.2]; default 0.05");
-  AddText(submit, "--settle-time", "TIME", f.settle_time, "longest settling, [10ms, 10s]; default 1s");
-  AddText(submit, "--threads", "UINT", f.threads, "threads for the job, at most its share of the server's cores; 0 = the share; default 0");
+  AddText(submit, "--packing", "NUMBER", f.packing,
+          "settled bulk packing fraction, [0.3, 0.74]; default 0.6");
+  AddText(submit, "--polydispersity", "NUMBER", f.polydispersity,
+          "relative half width of sizes, [0, 0.2]; default 0.05");
+  AddText(submit, "--settle-time", "TIME", f.settle_time,
+          "longest settling, [10ms, 10s]; default 1s");
+  AddText(submit, "--threads", "UINT", f.threads,
+          "threads for the job, at most its share of the server's cores; 0 = the share; default 0");
   AddText(submit, "--name", "TEXT", f.name, "free label shown by list, at most 200 characters");
-  AddText(submit, "--grid-cell", "LENGTH", f.grid_cell, "mean-field cell edge, [0.5 d, 2cm]; default 2 d");
-  AddText(submit, "--frame-interval", "TIME", f.frame_interval, "between streamed frames, [10ms, 100s]; default 0.25s");
+  AddText(submit, "--grid-cell", "LENGTH", f.grid_cell,
+          "mean-field cell edge, [0.5 d, 2cm]; default 2 d");
+  AddText(submit, "--frame-interval", "TIME", f.frame_interval,
+          "between streamed frames, [10ms, 100s]; default 0.25s");
   // Negatable so that a flag can override a --spec file either way.
   submit->add_flag_function(
       "--final-particles,!--no-final-particles",
@@ -96,7 +109,7 @@ void AddGlobalOptions(CLI::App& app, Cli& c) {
   app.name("demctl");
   app.set_version_flag("--version", dem::VersionLine("demctl"), "print the version and git commit");
   app.require_subcommand(0, 1);  // none is reported below with demctl's own message
-  app.fallthrough();  // global options may also come after the subcommand
+  app.fallthrough();             // global options may also come after the subcommand
   app.footer(dem::client::ExitCodeHelp());
   app.add_option("--server", c.server, "demd address HOST:PORT")
       ->envname("DEMCTL_SERVER")
@@ -117,7 +130,8 @@ void AddJobCommands(CLI::App& app, Cli& c) {
   c.status->add_flag("--json", c.json, "print the Job as protobuf JSON");
 
   c.list = app.add_subcommand("list", "jobs, newest first");
-  c.list->add_option_function<std::string>(
+  c.list
+      ->add_option_function<std::string>(
           "--state", [&c](const std::string& v) { c.list_options.state = v; },
           "only jobs in this state: queued, running, succeeded, failed, cancelled")
       ->type_name("STATE");
@@ -142,15 +156,19 @@ void AddFileCommands(CLI::App& app, Cli& c) {
   c.fetch->add_option("-o,--output", c.fetch_options.output, "output file; default ID.h5");
 
   c.plot = app.add_subcommand(
-      "plot", "draw the paper's figures from a local result file as PNGs (no server; needs "
-              "python3 with matplotlib and h5py)");
+      "plot",
+      "draw the paper's figures from a local result file as PNGs (no server; needs "
+      "python3 with matplotlib and h5py)");
   c.plot->add_option("result", c.plot_options.input, "HDF5 result file (from fetch)")->required();
-  c.plot->add_option("-o,--output", c.plot_options.output_dir, "directory for the PNG files (created)")
+  c.plot
+      ->add_option("-o,--output", c.plot_options.output_dir,
+                   "directory for the PNG files (created)")
       ->capture_default_str();
-  c.plot->footer("Draws trajectories_top.png, trajectories_side.png, topography.png, profiles.png and\n"
-                 "compacity_x0.png from what the file holds; prints each path. The script is\n"
-                 "dem_plot.py next to demctl or in ../share/tumbler_dem (or $DEMCTL_PLOT_SCRIPT),\n"
-                 "run by /usr/bin/python3 (or $DEMCTL_PYTHON).");
+  c.plot->footer(
+      "Draws trajectories_top.png, trajectories_side.png, topography.png, profiles.png and\n"
+      "compacity_x0.png from what the file holds; prints each path. The script is\n"
+      "dem_plot.py next to demctl or in ../share/tumbler_dem (or $DEMCTL_PLOT_SCRIPT),\n"
+      "run by /usr/bin/python3 (or $DEMCTL_PYTHON).");
 }
 
 // Runs the parsed subcommand against the server (plot needs none).
@@ -185,8 +203,9 @@ int Dispatch(const Cli& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"demctl: client of demd, the tumbler DEM simulation service.\n"
-               "Lengths take m, cm, mm or um (bare number = m); times take s, ms or us (bare = s)."};
+  CLI::App app{
+      "demctl: client of demd, the tumbler DEM simulation service.\n"
+      "Lengths take m, cm, mm or um (bare number = m); times take s, ms or us (bare = s)."};
   Cli c;
   AddGlobalOptions(app, c);
   AddJobCommands(app, c);

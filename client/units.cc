@@ -15,11 +15,12 @@ struct Unit {
 
 // "µ" appears as U+00B5 (micro sign) or U+03BC (Greek mu) depending on the keyboard; accept both.
 constexpr std::array kLengthUnits = {
-    Unit{"m", 1.0},         Unit{"cm", 1e-2},         Unit{"mm", 1e-3},
-    Unit{"um", 1e-6},       Unit{"\u00b5m", 1e-6},    Unit{"\u03bcm", 1e-6},
+    Unit{"m", 1.0},   Unit{"cm", 1e-2},      Unit{"mm", 1e-3},
+    Unit{"um", 1e-6}, Unit{"\u00b5m", 1e-6}, Unit{"\u03bcm", 1e-6},
 };
 constexpr std::array kTimeUnits = {
-    Unit{"s", 1.0},   Unit{"ms", 1e-3}, Unit{"us", 1e-6}, Unit{"\u00b5s", 1e-6}, Unit{"\u03bcs", 1e-6},
+    Unit{"s", 1.0},        Unit{"ms", 1e-3},      Unit{"us", 1e-6},
+    Unit{"\u00b5s", 1e-6}, Unit{"\u03bcs", 1e-6},
 };
 
 std::string_view Trim(std::string_view s) {
@@ -36,8 +37,7 @@ std::string Accepted(Dimension dimension) {
     case Dimension::kTime:
       return "a time: a number with an optional unit s, ms or us (a bare number is seconds), "
              "e.g. 1e-4s, 100us, 0.1ms";
-    case Dimension::kDimensionless:
-      return "a plain number without unit, e.g. 0.3, 15, 1e-2";
+    case Dimension::kDimensionless: return "a plain number without unit, e.g. 0.3, 15, 1e-2";
   }
   return "";
 }
@@ -45,14 +45,16 @@ std::string Accepted(Dimension dimension) {
 [[noreturn]] void Fail(std::string_view text, Dimension dimension, std::string_view flag,
                        std::string_view why) {
   std::string message = std::string(flag) + ": ";
-  message += text.empty() ? std::string("empty value") : "\"" + std::string(text) + "\" " + std::string(why);
+  message += text.empty() ? std::string("empty value")
+                          : "\"" + std::string(text) + "\" " + std::string(why);
   message += "; expected " + Accepted(dimension);
   throw UsageError(message);
 }
 
 std::string Format(double value, std::string_view unit) {
   char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%g %.*s", value, static_cast<int>(unit.size()), unit.data());
+  std::snprintf(buffer, sizeof buffer, "%g %.*s", value, static_cast<int>(unit.size()),
+                unit.data());
   return buffer;
 }
 
@@ -80,12 +82,11 @@ double ParseQuantity(std::string_view text, Dimension dimension, std::string_vie
     Fail(trimmed, dimension, flag, "has an unknown unit \"" + std::string(unit) + "\"");
   };
   switch (dimension) {
-    case Dimension::kLength:
-      return check(kLengthUnits);
-    case Dimension::kTime:
-      return check(kTimeUnits);
+    case Dimension::kLength: return check(kLengthUnits);
+    case Dimension::kTime: return check(kTimeUnits);
     case Dimension::kDimensionless:
-      Fail(trimmed, dimension, flag, "has a unit \"" + std::string(unit) + "\" where none is taken");
+      Fail(trimmed, dimension, flag,
+           "has a unit \"" + std::string(unit) + "\" where none is taken");
   }
   return value;
 }
@@ -97,7 +98,8 @@ std::uint64_t ParseUnsigned(std::string_view text, std::string_view flag, std::u
   const auto [end, ec] = std::from_chars(trimmed.data(), trimmed.data() + trimmed.size(), value);
   if (trimmed.empty()) throw UsageError(std::string(flag) + ": empty value" + accepted);
   if (ec != std::errc() || end != trimmed.data() + trimmed.size() || value > max) {
-    throw UsageError(std::string(flag) + ": \"" + std::string(trimmed) + "\" is not valid" + accepted);
+    throw UsageError(std::string(flag) + ": \"" + std::string(trimmed) + "\" is not valid" +
+                     accepted);
   }
   return value;
 }

@@ -1,5 +1,5 @@
-// SHA-256 (OpenSSL EVP), lowercase hex: the checksum demd publishes for a result and demctl verifies
-// while the file streams in. Shared by server/ and client/.
+// SHA-256 (OpenSSL EVP), lowercase hex: the checksum demd publishes for a result and demctl
+// verifies while the file streams in. Shared by server/ and client/.
 #pragma once
 
 #include <memory>

@@ -20,7 +20,8 @@ Status DemServiceHandler::GetJob(const v1::GetJobRequest& req, v1::Job* resp) {
 
 Status DemServiceHandler::ListJobs(const v1::ListJobsRequest& req, v1::ListJobsResponse* resp) {
   if (req.limit() < 0 || req.limit() > 10000) {
-    return InvalidArgument("limit = " + std::to_string(req.limit()) + " is outside the allowed range [0, 10000]");
+    return InvalidArgument("limit = " + std::to_string(req.limit()) +
+                           " is outside the allowed range [0, 10000]");
   }
   for (v1::Job& job : queue_->List(req.state(), req.limit())) *resp->add_jobs() = std::move(job);
   return Status::Ok();
@@ -44,8 +45,8 @@ Status DemServiceHandler::FetchResult(const v1::FetchResultRequest& req,
   StatusOr<JobQueue::ResultRef> ref = queue_->Result(req.id());
   if (!ref.ok()) return ref.status();
   if (req.offset() < 0 || req.offset() > ref->size) {
-    return InvalidArgument("offset = " + std::to_string(req.offset()) + " is outside the allowed range [0, " +
-                           std::to_string(ref->size) + "]");
+    return InvalidArgument("offset = " + std::to_string(req.offset()) +
+                           " is outside the allowed range [0, " + std::to_string(ref->size) + "]");
   }
   std::ifstream in(ref->path, std::ios::binary);
   if (!in) return Internal("result file of job " + req.id() + " is missing from the data dir");
@@ -63,7 +64,8 @@ Status DemServiceHandler::FetchResult(const v1::FetchResultRequest& req,
     offset += got;
     if (!write(chunk)) return Status::Ok();
   } while (in && offset < ref->size);
-  if (offset != ref->size) return Internal("result file of job " + req.id() + " changed size on disk");
+  if (offset != ref->size)
+    return Internal("result file of job " + req.id() + " changed size on disk");
   return Status::Ok();
 }
 
@@ -87,14 +89,16 @@ grpc::Status GrpcDemService::SubmitJob(grpc::ServerContext*, const v1::SubmitJob
                                        v1::SubmitJobResponse* resp) {
   return ToGrpcStatus(handler_->SubmitJob(*req, resp));
 }
-grpc::Status GrpcDemService::GetJob(grpc::ServerContext*, const v1::GetJobRequest* req, v1::Job* resp) {
+grpc::Status GrpcDemService::GetJob(grpc::ServerContext*, const v1::GetJobRequest* req,
+                                    v1::Job* resp) {
   return ToGrpcStatus(handler_->GetJob(*req, resp));
 }
 grpc::Status GrpcDemService::ListJobs(grpc::ServerContext*, const v1::ListJobsRequest* req,
                                       v1::ListJobsResponse* resp) {
   return ToGrpcStatus(handler_->ListJobs(*req, resp));
 }
-grpc::Status GrpcDemService::CancelJob(grpc::ServerContext*, const v1::CancelJobRequest* req, v1::Job* resp) {
+grpc::Status GrpcDemService::CancelJob(grpc::ServerContext*, const v1::CancelJobRequest* req,
+                                       v1::Job* resp) {
   return ToGrpcStatus(handler_->CancelJob(*req, resp));
 }
 grpc::Status GrpcDemService::WatchJob(grpc::ServerContext* ctx, const v1::WatchJobRequest* req,

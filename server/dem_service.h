@@ -1,6 +1,6 @@
 // The service in two layers, as in gRPC's route_guide: DemServiceHandler implements every rpc on
-// plain protobuf messages and callbacks (testable without a network), and GrpcDemService is the thin
-// transport adapter that maps grpc::ServerContext / ServerWriter and status codes onto it.
+// plain protobuf messages and callbacks (testable without a network), and GrpcDemService is the
+// thin transport adapter that maps grpc::ServerContext / ServerWriter and status codes onto it.
 #pragma once
 
 #include <functional>
@@ -22,7 +22,8 @@ class DemServiceHandler {
   Status ListJobs(const v1::ListJobsRequest& req, v1::ListJobsResponse* resp);
   Status CancelJob(const v1::CancelJobRequest& req, v1::Job* resp);
   // `write` returns false when the client has gone; `stop` is polled between events.
-  Status WatchJob(const v1::WatchJobRequest& req, const std::function<bool(const v1::JobEvent&)>& write,
+  Status WatchJob(const v1::WatchJobRequest& req,
+                  const std::function<bool(const v1::JobEvent&)>& write,
                   const std::function<bool()>& stop);
   Status FetchResult(const v1::FetchResultRequest& req,
                      const std::function<bool(const v1::ResultChunk&)>& write);
@@ -39,9 +40,11 @@ class GrpcDemService final : public v1::DemService::Service {
  public:
   explicit GrpcDemService(DemServiceHandler* handler) : handler_(handler) {}
 
-  grpc::Status SubmitJob(grpc::ServerContext*, const v1::SubmitJobRequest*, v1::SubmitJobResponse*) override;
+  grpc::Status SubmitJob(grpc::ServerContext*, const v1::SubmitJobRequest*,
+                         v1::SubmitJobResponse*) override;
   grpc::Status GetJob(grpc::ServerContext*, const v1::GetJobRequest*, v1::Job*) override;
-  grpc::Status ListJobs(grpc::ServerContext*, const v1::ListJobsRequest*, v1::ListJobsResponse*) override;
+  grpc::Status ListJobs(grpc::ServerContext*, const v1::ListJobsRequest*,
+                        v1::ListJobsResponse*) override;
   grpc::Status CancelJob(grpc::ServerContext*, const v1::CancelJobRequest*, v1::Job*) override;
   grpc::Status WatchJob(grpc::ServerContext*, const v1::WatchJobRequest*,
                         grpc::ServerWriter<v1::JobEvent>*) override;

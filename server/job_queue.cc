@@ -42,7 +42,9 @@ class JobQueue::Observer : public RunObserver {
     out->set_simulated_time_s(p.simulated_time_s);
     out->set_wall_time_s(p.wall_time_s);
     const double rate = p.step > 0 ? p.wall_time_s / static_cast<double>(p.step) : 0.0;
-    out->set_eta_s(p.step > 0 ? rate * static_cast<double>(std::max<int64_t>(0, p.total_steps - p.step)) : -1.0);
+    out->set_eta_s(p.step > 0
+                       ? rate * static_cast<double>(std::max<int64_t>(0, p.total_steps - p.step))
+                       : -1.0);
     out->set_particle_steps_per_second(p.particle_steps_per_second);
     out->set_kinetic_energy_j(p.kinetic_energy_j);
     out->set_max_overlap_ratio(p.max_overlap_ratio);
@@ -125,7 +127,8 @@ StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
     q->PushEvent(*entry, std::move(ev));
     q->jobs_[entry->job.id()] = std::move(entry);
   }
-  spdlog::info("job store {}: {} jobs, {} requeued", q->options_.data_dir, q->jobs_.size(), requeued);
+  spdlog::info("job store {}: {} jobs, {} requeued", q->options_.data_dir, q->jobs_.size(),
+               requeued);
   return q;
 }
 
@@ -138,7 +141,8 @@ void JobQueue::Start() {
   std::lock_guard<std::mutex> lock(mu_);
   if (!workers_.empty() || shutting_down_) return;
   for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
-  spdlog::info("{} workers, {} threads per job", options_.workers, options_.limits.hardware_threads);
+  spdlog::info("{} workers, {} threads per job", options_.workers,
+               options_.limits.hardware_threads);
 }
 
 void JobQueue::Shutdown() {
@@ -200,8 +204,8 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
   jobs_[job.id()] = entry;
   pending_.push_back(job.id());
   work_cv_.notify_one();
-  spdlog::info("job {} queued: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(), spec.fill(),
-               spec.roughness(), spec.rpm(), spec.d(), job.particle_count());
+  spdlog::info("job {} queued: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(),
+               spec.fill(), spec.roughness(), spec.rpm(), spec.d(), job.particle_count());
   return job;
 }
 
@@ -217,7 +221,8 @@ std::vector<v1::Job> JobQueue::List(v1::JobState state, int limit) const {
   std::vector<v1::Job> out;
   std::lock_guard<std::mutex> lock(mu_);
   for (auto it = jobs_.rbegin(); it != jobs_.rend() && static_cast<int>(out.size()) < limit; ++it) {
-    if (state == v1::JOB_STATE_UNSPECIFIED || it->second->job.state() == state) out.push_back(it->second->job);
+    if (state == v1::JOB_STATE_UNSPECIFIED || it->second->job.state() == state)
+      out.push_back(it->second->job);
   }
   return out;
 }
@@ -269,8 +274,8 @@ Status JobQueue::Watch(const std::string& id, uint64_t from_seq,
         batch.push_back(entry->events.back());
       }
       if (shutting_down_ && batch.empty()) {
-        return Status(StatusCode::kUnavailable, "server is shutting down; resume with from_seq = " +
-                                                     std::to_string(next));
+        return Status(StatusCode::kUnavailable,
+                      "server is shutting down; resume with from_seq = " + std::to_string(next));
       }
     }
     for (const v1::JobEvent& ev : batch) {
@@ -312,7 +317,8 @@ void JobQueue::WorkerLoop() {
 
 void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
   const std::string id = entry->job.id();
-  spdlog::info("job {} started (attempt {}, {} threads)", id, entry->job.attempts(), entry->config.threads);
+  spdlog::info("job {} started (attempt {}, {} threads)", id, entry->job.attempts(),
+               entry->config.threads);
   Observer observer(this, entry.get());
   const std::string path = ResultPath(id);
   StatusOr<ResultFileInfo> info = RunJobToFile(entry->job.spec(), entry->config, path, &observer);
@@ -325,7 +331,8 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
     entry->job.set_wall_particle_count(info->wall_particle_count);
     SetState(*entry, v1::JOB_STATE_SUCCEEDED, "");
     spdlog::info("job {} succeeded", id);
-  } else if (info.status().code() == StatusCode::kCancelled && !entry->cancel_requested && interrupt_) {
+  } else if (info.status().code() == StatusCode::kCancelled && !entry->cancel_requested &&
+             interrupt_) {
     // Server shutdown: leave it RUNNING in the store so that the next server runs it again.
     spdlog::warn("job {} interrupted by shutdown; it will run again at restart", id);
   } else if (info.status().code() == StatusCode::kCancelled) {

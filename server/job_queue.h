@@ -1,6 +1,6 @@
-// The job queue of demd: a FIFO of validated jobs run by N worker threads, each job's live state and
-// event log in memory, every state change written through to the JobStore. gRPC threads only call
-// the cheap methods here (submit, look up, wait for events); simulations run on the workers.
+// The job queue of demd: a FIFO of validated jobs run by N worker threads, each job's live state
+// and event log in memory, every state change written through to the JobStore. gRPC threads only
+// call the cheap methods here (submit, look up, wait for events); simulations run on the workers.
 #pragma once
 
 #include <atomic>
@@ -15,8 +15,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/scene/sim_config.h"
 #include "common/status.h"
+#include "core/scene/sim_config.h"
 #include "dem/v1/dem.pb.h"
 #include "server/job_store.h"
 #include "server/spec_validation.h"
@@ -26,7 +26,7 @@ namespace dem {
 struct JobQueueOptions {
   std::string data_dir;
   int workers = 1;
-  ServerLimits limits;       // hardware_threads is the per-job share of the cores
+  ServerLimits limits;  // hardware_threads is the per-job share of the cores
   size_t max_events_per_job = 4096;
 };
 
@@ -49,7 +49,8 @@ class JobQueue {
   StatusOr<v1::Job> Cancel(const std::string& id);
 
   // Calls `write` for each event with seq >= from_seq, in order, until the job has ended and its
-  // terminal event was written. Returns early (Ok) when `write` returns false or `stop()` turns true.
+  // terminal event was written. Returns early (Ok) when `write` returns false or `stop()` turns
+  // true.
   Status Watch(const std::string& id, uint64_t from_seq,
                const std::function<bool(const v1::JobEvent&)>& write,
                const std::function<bool()>& stop) const;

@@ -4,8 +4,8 @@
 
 #include <spdlog/spdlog.h>
 
-#include "server/result_writer.h"
 #include "common/sha256.h"
+#include "server/result_writer.h"
 #include "server/spec_validation.h"
 
 namespace dem {

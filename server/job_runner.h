@@ -5,9 +5,9 @@
 #include <cstdint>
 #include <string>
 
+#include "common/status.h"
 #include "core/run/run_simulation.h"
 #include "core/scene/sim_config.h"
-#include "common/status.h"
 #include "dem/v1/dem.pb.h"
 
 namespace dem {

@@ -23,7 +23,8 @@ struct Stmt {
 
 StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   sqlite3* db = nullptr;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+  if (sqlite3_open_v2(path.c_str(), &db,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
     std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
     sqlite3_close(db);
@@ -61,7 +62,8 @@ Status JobStore::Insert(v1::Job* job) {
     Stmt st;
     sqlite3_prepare_v2(db_, "INSERT INTO jobs(state, job) VALUES(?, x'')", -1, &st.s, nullptr);
     sqlite3_bind_int(st.s, 1, job->state());
-    if (sqlite3_step(st.s) != SQLITE_DONE) return Internal(std::string("job store insert: ") + sqlite3_errmsg(db_));
+    if (sqlite3_step(st.s) != SQLITE_DONE)
+      return Internal(std::string("job store insert: ") + sqlite3_errmsg(db_));
   }
   job->set_id(FormatId(sqlite3_last_insert_rowid(db_)));
   const std::string blob = job->SerializeAsString();
@@ -70,7 +72,8 @@ Status JobStore::Insert(v1::Job* job) {
   sqlite3_bind_text(st.s, 1, job->id().c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_blob(st.s, 2, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
   sqlite3_bind_int64(st.s, 3, sqlite3_last_insert_rowid(db_));
-  if (sqlite3_step(st.s) != SQLITE_DONE) return Internal(std::string("job store insert: ") + sqlite3_errmsg(db_));
+  if (sqlite3_step(st.s) != SQLITE_DONE)
+    return Internal(std::string("job store insert: ") + sqlite3_errmsg(db_));
   return Status::Ok();
 }
 
@@ -82,8 +85,10 @@ Status JobStore::Update(const v1::Job& job) {
   sqlite3_bind_int(st.s, 1, job.state());
   sqlite3_bind_blob(st.s, 2, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
   sqlite3_bind_text(st.s, 3, job.id().c_str(), -1, SQLITE_TRANSIENT);
-  if (sqlite3_step(st.s) != SQLITE_DONE) return Internal(std::string("job store update: ") + sqlite3_errmsg(db_));
-  if (sqlite3_changes(db_) != 1) return Status(StatusCode::kNotFound, "job store: no job " + job.id());
+  if (sqlite3_step(st.s) != SQLITE_DONE)
+    return Internal(std::string("job store update: ") + sqlite3_errmsg(db_));
+  if (sqlite3_changes(db_) != 1)
+    return Status(StatusCode::kNotFound, "job store: no job " + job.id());
   return Status::Ok();
 }
 

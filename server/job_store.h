@@ -1,6 +1,6 @@
-// Durable record of every job (SQLite in the data dir). The queue keeps the live state in memory and
-// writes each job here on every state change, so that after a restart finished jobs are still listed
-// and fetchable, and queued or interrupted ones run again.
+// Durable record of every job (SQLite in the data dir). The queue keeps the live state in memory
+// and writes each job here on every state change, so that after a restart finished jobs are still
+// listed and fetchable, and queued or interrupted ones run again.
 #pragma once
 
 #include <memory>

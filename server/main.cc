@@ -9,12 +9,12 @@
 #include <sstream>
 #include <thread>
 
-#include <CLI/CLI.hpp>
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include "common/version.h"
 #include "server/dem_service.h"
@@ -31,15 +31,17 @@ class ConsoleObserver : public dem::RunObserver {
  public:
   void OnProgress(const dem::RunProgress& p) override {
     static const char* kPhase[] = {"?", "settling", "warmup", "sampling"};
-    spdlog::info("{:9} step {}/{} t={:.4f}s rev={:.3f} {:.3g} particle-steps/s KE={:.3e} J overlap={:.4f}",
-                 kPhase[static_cast<int>(p.phase)], p.step, p.total_steps, p.simulated_time_s, p.revolutions,
-                 p.particle_steps_per_second, p.kinetic_energy_j, p.max_overlap_ratio);
+    spdlog::info(
+        "{:9} step {}/{} t={:.4f}s rev={:.3f} {:.3g} particle-steps/s KE={:.3e} J overlap={:.4f}",
+        kPhase[static_cast<int>(p.phase)], p.step, p.total_steps, p.simulated_time_s, p.revolutions,
+        p.particle_steps_per_second, p.kinetic_energy_j, p.max_overlap_ratio);
   }
   void OnFrame(const dem::FieldFrame& f) override {
-    spdlog::info("frame: window [{:.3f}, {:.3f}] s, {} samples, angle {:.2f} deg, flowing layer "
-                 "{:.4f} m, surface speed {:.3f} m/s",
-                 f.window_start_s, f.window_end_s, f.samples, f.angle_of_repose_deg,
-                 f.flowing_layer_thickness_m, f.surface_speed_m_s);
+    spdlog::info(
+        "frame: window [{:.3f}, {:.3f}] s, {} samples, angle {:.2f} deg, flowing layer "
+        "{:.4f} m, surface speed {:.3f} m/s",
+        f.window_start_s, f.window_end_s, f.samples, f.angle_of_repose_deg,
+        f.flowing_layer_thickness_m, f.surface_speed_m_s);
   }
 };
 
@@ -77,13 +79,13 @@ int RunForeground(const std::string& spec_path, const std::string& out_path, int
     std::fprintf(stderr, "demd run: job failed: %s\n", info.status().message().c_str());
     return 1;
   }
-  std::printf("%s %lld bytes sha256 %s\n", out_path.c_str(), static_cast<long long>(info->size_bytes),
-              info->sha256.c_str());
+  std::printf("%s %lld bytes sha256 %s\n", out_path.c_str(),
+              static_cast<long long>(info->size_bytes), info->sha256.c_str());
   return 0;
 }
 
-int Serve(const std::string& listen, const std::string& data_dir, int workers, int64_t max_particles,
-          int64_t max_wall_particles, const std::string& port_file) {
+int Serve(const std::string& listen, const std::string& data_dir, int workers,
+          int64_t max_particles, int64_t max_wall_particles, const std::string& port_file) {
   // Block the stop signals in every thread; the main thread waits for them with sigwait below.
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
@@ -142,8 +144,9 @@ int main(int argc, char** argv) {
   // Built for x86-64-v3 (CMakeLists.txt, DEM_ISA): refuse clearly rather than die of SIGILL.
   __builtin_cpu_init();
   if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
-    std::fprintf(stderr, "demd: this build needs an x86-64-v3 CPU (AVX2, FMA); rebuild with "
-                         "-DDEM_ISA=baseline for this machine\n");
+    std::fprintf(stderr,
+                 "demd: this build needs an x86-64-v3 CPU (AVX2, FMA); rebuild with "
+                 "-DDEM_ISA=baseline for this machine\n");
     return 2;
   }
 #endif
@@ -151,15 +154,22 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", dem::VersionLine("demd"), "Print the version and git commit");
   app.require_subcommand(1);
 
-  CLI::App* serve = app.add_subcommand("serve", "Queue jobs and run them on worker threads, over gRPC");
+  CLI::App* serve =
+      app.add_subcommand("serve", "Queue jobs and run them on worker threads, over gRPC");
   std::string listen = "127.0.0.1:50051", data_dir = "demd-data", port_file;
   int workers = 1;
   int64_t max_particles = 2'000'000, max_wall = 3'000'000;
-  serve->add_option("--listen", listen, "host:port to listen on (port 0 picks a free one)")->capture_default_str();
-  serve->add_option("--data-dir", data_dir, "Directory of the job store and results")->capture_default_str();
-  serve->add_option("--workers", workers, "Jobs run at the same time")->check(CLI::Range(1, 256))->capture_default_str();
-  serve->add_option("--max-particles", max_particles, "Largest bed particle count accepted")->capture_default_str();
-  serve->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")->capture_default_str();
+  serve->add_option("--listen", listen, "host:port to listen on (port 0 picks a free one)")
+      ->capture_default_str();
+  serve->add_option("--data-dir", data_dir, "Directory of the job store and results")
+      ->capture_default_str();
+  serve->add_option("--workers", workers, "Jobs run at the same time")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  serve->add_option("--max-particles", max_particles, "Largest bed particle count accepted")
+      ->capture_default_str();
+  serve->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")
+      ->capture_default_str();
   serve->add_option("--port-file", port_file, "Write the bound port to this file once listening");
 
   CLI::App* run = app.add_subcommand("run", "Run one job in the foreground, no network");
@@ -170,8 +180,10 @@ int main(int argc, char** argv) {
   run->add_option("--threads", threads, "Threads (0 = the spec's, else all cores)");
   // The same limits as the server's by default, so that a spec runs here exactly when it would be
   // accepted there.
-  run->add_option("--max-particles", max_particles, "Largest bed particle count accepted")->capture_default_str();
-  run->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")->capture_default_str();
+  run->add_option("--max-particles", max_particles, "Largest bed particle count accepted")
+      ->capture_default_str();
+  run->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")
+      ->capture_default_str();
   bool unchecked_fidelity = false;
   run->add_flag("--unchecked-fidelity", unchecked_fidelity,
                 "Benchmarks only: run a collision time or dt_fraction that submission would refuse "

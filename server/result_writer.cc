@@ -20,7 +20,9 @@ namespace {
 class H5Id {
  public:
   H5Id(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  ~H5Id() { if (id_ >= 0) close_(id_); }
+  ~H5Id() {
+    if (id_ >= 0) close_(id_);
+  }
   H5Id(const H5Id&) = delete;
   H5Id& operator=(const H5Id&) = delete;
   operator hid_t() const { return id_; }  // NOLINT: used as the C handle
@@ -74,7 +76,8 @@ hid_t WriteDataset(hid_t parent, const char* name, hid_t mem_type, hid_t file_ty
   for (hsize_t d : dims) total *= d;
   if (total >= 4096) {
     std::vector<hsize_t> chunk = dims;
-    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], 65536 / std::max<hsize_t>(1, total / dims[0])));
+    chunk[0] = std::max<hsize_t>(
+        1, std::min<hsize_t>(dims[0], 65536 / std::max<hsize_t>(1, total / dims[0])));
     H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data());
     H5Pset_deflate(dcpl, 4);
   }
@@ -84,7 +87,8 @@ hid_t WriteDataset(hid_t parent, const char* name, hid_t mem_type, hid_t file_ty
 }
 
 // One attribute per JobSpec field, nested messages flattened as "outputs.grid_cell".
-void WriteSpecAttributes(hid_t group, const google::protobuf::Message& msg, const std::string& prefix) {
+void WriteSpecAttributes(hid_t group, const google::protobuf::Message& msg,
+                         const std::string& prefix) {
   using google::protobuf::FieldDescriptor;
   const auto* desc = msg.GetDescriptor();
   const auto* refl = msg.GetReflection();
@@ -94,20 +98,37 @@ void WriteSpecAttributes(hid_t group, const google::protobuf::Message& msg, cons
     if (f->is_repeated()) {  // lists of numbers (seeds, planes) as 1-D attributes
       if (f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) {
         std::vector<double> values;
-        for (int j = 0; j < refl->FieldSize(msg, f); ++j) values.push_back(refl->GetRepeatedDouble(msg, f, j));
+        for (int j = 0; j < refl->FieldSize(msg, f); ++j)
+          values.push_back(refl->GetRepeatedDouble(msg, f, j));
         AttrVector(group, name.c_str(), values.data(), values.size());
       }
       continue;
     }
     switch (f->cpp_type()) {
-      case FieldDescriptor::CPPTYPE_DOUBLE: AttrDouble(group, name.c_str(), refl->GetDouble(msg, f)); break;
-      case FieldDescriptor::CPPTYPE_FLOAT: AttrDouble(group, name.c_str(), refl->GetFloat(msg, f)); break;
-      case FieldDescriptor::CPPTYPE_UINT64: AttrUInt(group, name.c_str(), refl->GetUInt64(msg, f)); break;
-      case FieldDescriptor::CPPTYPE_UINT32: AttrUInt(group, name.c_str(), refl->GetUInt32(msg, f)); break;
-      case FieldDescriptor::CPPTYPE_INT64: AttrInt(group, name.c_str(), refl->GetInt64(msg, f)); break;
-      case FieldDescriptor::CPPTYPE_INT32: AttrInt(group, name.c_str(), refl->GetInt32(msg, f)); break;
-      case FieldDescriptor::CPPTYPE_BOOL: AttrInt(group, name.c_str(), refl->GetBool(msg, f) ? 1 : 0); break;
-      case FieldDescriptor::CPPTYPE_STRING: AttrString(group, name.c_str(), refl->GetString(msg, f)); break;
+      case FieldDescriptor::CPPTYPE_DOUBLE:
+        AttrDouble(group, name.c_str(), refl->GetDouble(msg, f));
+        break;
+      case FieldDescriptor::CPPTYPE_FLOAT:
+        AttrDouble(group, name.c_str(), refl->GetFloat(msg, f));
+        break;
+      case FieldDescriptor::CPPTYPE_UINT64:
+        AttrUInt(group, name.c_str(), refl->GetUInt64(msg, f));
+        break;
+      case FieldDescriptor::CPPTYPE_UINT32:
+        AttrUInt(group, name.c_str(), refl->GetUInt32(msg, f));
+        break;
+      case FieldDescriptor::CPPTYPE_INT64:
+        AttrInt(group, name.c_str(), refl->GetInt64(msg, f));
+        break;
+      case FieldDescriptor::CPPTYPE_INT32:
+        AttrInt(group, name.c_str(), refl->GetInt32(msg, f));
+        break;
+      case FieldDescriptor::CPPTYPE_BOOL:
+        AttrInt(group, name.c_str(), refl->GetBool(msg, f) ? 1 : 0);
+        break;
+      case FieldDescriptor::CPPTYPE_STRING:
+        AttrString(group, name.c_str(), refl->GetString(msg, f));
+        break;
       case FieldDescriptor::CPPTYPE_MESSAGE:
         WriteSpecAttributes(group, refl->GetMessage(msg, f), name + ".");
         break;
@@ -130,7 +151,8 @@ Status WriteFields(hid_t file, const MeanFields& m) {
   H5Id y(WriteDataset(g, "y", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {ny}, coords[1].data()), H5Dclose);
   H5Id z(WriteDataset(g, "z", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nz}, coords[2].data()), H5Dclose);
   std::vector<double> comp_axis = {0, 1, 2};
-  H5Id c(WriteDataset(g, "component", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {3}, comp_axis.data()), H5Dclose);
+  H5Id c(WriteDataset(g, "component", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {3}, comp_axis.data()),
+         H5Dclose);
   H5DSset_scale(x, "x");
   H5DSset_scale(y, "y");
   H5DSset_scale(z, "z");
@@ -148,13 +170,17 @@ Status WriteFields(hid_t file, const MeanFields& m) {
     AttrDouble(ds, "window_end_s", m.window_end_s);
     AttrString(ds, "units", units);
   };
-  H5Id vel(WriteDataset(g, "velocity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nz, ny, nx, 3}, m.velocity.data()),
+  H5Id vel(WriteDataset(g, "velocity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nz, ny, nx, 3},
+                        m.velocity.data()),
            H5Dclose);
-  H5Id comp(WriteDataset(g, "compacity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nz, ny, nx}, m.compacity.data()),
+  H5Id comp(WriteDataset(g, "compacity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nz, ny, nx},
+                         m.compacity.data()),
             H5Dclose);
-  H5Id samp(WriteDataset(g, "samples", H5T_NATIVE_INT64, H5T_STD_I64LE, {nz, ny, nx}, m.samples.data()),
-            H5Dclose);
-  H5Id valid(WriteDataset(g, "valid", H5T_NATIVE_UINT8, H5T_STD_U8LE, {nz, ny, nx}, m.valid.data()), H5Dclose);
+  H5Id samp(
+      WriteDataset(g, "samples", H5T_NATIVE_INT64, H5T_STD_I64LE, {nz, ny, nx}, m.samples.data()),
+      H5Dclose);
+  H5Id valid(WriteDataset(g, "valid", H5T_NATIVE_UINT8, H5T_STD_U8LE, {nz, ny, nx}, m.valid.data()),
+             H5Dclose);
   if (!vel.ok() || !comp.ok() || !samp.ok() || !valid.ok()) return Internal("cannot write /fields");
   decorate(vel, true, "m/s");
   decorate(comp, false, "1");
@@ -231,8 +257,7 @@ Status WriteTrajectories(hid_t file, const Observables& o) {
 std::string PlaneName(hid_t parent, double y, size_t index) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "y_%g", y);
-  if (H5Lexists(parent, buf, H5P_DEFAULT) > 0)
-    std::snprintf(buf, sizeof buf, "y_%g_%zu", y, index);
+  if (H5Lexists(parent, buf, H5P_DEFAULT) > 0) std::snprintf(buf, sizeof buf, "y_%g_%zu", y, index);
   return buf;
 }
 
@@ -330,9 +355,9 @@ Status WriteBand(hid_t file, const BandDeformation& b) {
   H5Id initial(WriteDataset(g, "initial_compacity", H5T_NATIVE_FLOAT, H5T_IEEE_F32LE, {nz, nx},
                             b.initial_compacity.data()),
                H5Dclose);
-  H5Id comp(WriteDataset(g, "compacity", H5T_NATIVE_FLOAT, H5T_IEEE_F32LE, {nz, nx},
-                         b.compacity.data()),
-            H5Dclose);
+  H5Id comp(
+      WriteDataset(g, "compacity", H5T_NATIVE_FLOAT, H5T_IEEE_F32LE, {nz, nx}, b.compacity.data()),
+      H5Dclose);
   if (!x.ok() || !z.ok() || !initial.ok() || !comp.ok()) return Internal("cannot write /band");
   H5DSset_scale(x, "x");
   H5DSset_scale(z, "z");
@@ -411,10 +436,14 @@ std::string XdmfText(const std::string& h5_file_name, const MeanFields& m) {
   x += std::string("      <Time Value=\"") + time + "\"/>\n";
   x += std::string("      <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"") + dims + "\"/>\n";
   x += "      <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n";
-  x += std::string("        <DataItem Name=\"Origin\" Dimensions=\"3\" NumberType=\"Float\" "
-                   "Precision=\"8\" Format=\"XML\">") + origin + "</DataItem>\n";
-  x += std::string("        <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" "
-                   "Precision=\"8\" Format=\"XML\">") + spacing + "</DataItem>\n";
+  x += std::string(
+           "        <DataItem Name=\"Origin\" Dimensions=\"3\" NumberType=\"Float\" "
+           "Precision=\"8\" Format=\"XML\">") +
+       origin + "</DataItem>\n";
+  x += std::string(
+           "        <DataItem Name=\"Spacing\" Dimensions=\"3\" NumberType=\"Float\" "
+           "Precision=\"8\" Format=\"XML\">") +
+       spacing + "</DataItem>\n";
   x += "      </Geometry>\n";
   x += attribute("compacity", "Scalar", "Float", 8, false);
   x += attribute("velocity", "Vector", "Float", 8, true);

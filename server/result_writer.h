@@ -1,13 +1,13 @@
 // Writes one job's result as HDF5 (layout: docs/hdf5_layout.md). The file is written under a
-// temporary name and renamed into place only when complete, so a killed job never leaves a file that
-// looks valid; /summary carries complete = 1 as its last attribute.
+// temporary name and renamed into place only when complete, so a killed job never leaves a file
+// that looks valid; /summary carries complete = 1 as its last attribute.
 #pragma once
 
 #include <string>
 
+#include "common/status.h"
 #include "core/run/run_simulation.h"
 #include "core/scene/sim_config.h"
-#include "common/status.h"
 #include "dem/v1/dem.pb.h"
 
 namespace dem {

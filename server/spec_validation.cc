@@ -41,8 +41,8 @@ class Validator {
       status_ = InvalidArgument(std::string(field) + " must be a finite number (got " + Fmt(value) +
                                 "); allowed range " + range.Describe());
     } else if (!range.Contains(value)) {
-      status_ = InvalidArgument(std::string(field) + " = " + Fmt(value) + " is outside the allowed range " +
-                                range.Describe());
+      status_ = InvalidArgument(std::string(field) + " = " + Fmt(value) +
+                                " is outside the allowed range " + range.Describe());
     }
   }
   void Fail(std::string message) {
@@ -73,7 +73,8 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
   };
   out.trajectories = field_choice("outputs.trajectories", o.has_trajectories(), o.trajectories());
   out.topography = field_choice("outputs.topography", o.has_topography(), o.topography());
-  out.wall_profiles = field_choice("outputs.wall_profiles", o.has_wall_profiles(), o.wall_profiles());
+  out.wall_profiles =
+      field_choice("outputs.wall_profiles", o.has_wall_profiles(), o.wall_profiles());
   out.recirculation = o.has_recirculation() ? o.recirculation() : true;
 
   const double h = o.has_trajectory_height() ? o.trajectory_height() : 0.002;
@@ -115,16 +116,17 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
   // The band is shown after whole circulations timed by the measured recirculation time: asked for
   // without it, refused rather than silently dropped or silently turning recirculation on.
   if (o.has_band() && o.band() && !out.recirculation)
-    v.Fail("outputs.band needs outputs.recirculation: the band is shown after a whole number of "
-           "circulations, timed by the measured recirculation time");
+    v.Fail(
+        "outputs.band needs outputs.recirculation: the band is shown after a whole number of "
+        "circulations, timed by the measured recirculation time");
   out.band = o.has_band() ? o.band() : out.recirculation;
   const double x_min = o.has_band_x_min() ? o.band_x_min() : -0.04 * scale;
   const double x_max = o.has_band_x_max() ? o.band_x_max() : -0.03 * scale;
   v.Check("outputs.band_x_min", x_min, {-r, r, true, true, "m (|x| < R)"});
   v.Check("outputs.band_x_max", x_max, {-r, r, true, true, "m (|x| < R)"});
   if (v.status().ok() && !(x_min < x_max))
-    v.Fail("outputs.band_x_min = " + Fmt(x_min) + " m must be below outputs.band_x_max = " +
-           Fmt(x_max) + " m");
+    v.Fail("outputs.band_x_min = " + Fmt(x_min) +
+           " m must be below outputs.band_x_max = " + Fmt(x_max) + " m");
   out.band_x_min = x_min;
   out.band_x_max = x_max;
   const double n = o.has_band_circulations() ? o.band_circulations() : 2;
@@ -191,9 +193,8 @@ FidelityPreset PresetOf(const v1::JobSpec& spec, Validator& v) {
 void NumericsAndMaterial(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   const FidelityPreset preset = PresetOf(spec, v);
   const NumericalSetting numerics = PresetSetting(preset);
-  c.collision_time = Optional(v, "collision_time", spec.has_collision_time(),
-                              spec.collision_time(), numerics.collision_time,
-                              {1e-5, 1e-2, false, false, "s"});
+  c.collision_time = Optional(v, "collision_time", spec.has_collision_time(), spec.collision_time(),
+                              numerics.collision_time, {1e-5, 1e-2, false, false, "s"});
   // The lower end of dt_fraction is a stability limit, checked with its explanation later.
   c.dt_fraction = Optional(v, "dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(),
                            numerics.dt_fraction, {1.0, 1000.0});
@@ -205,8 +206,8 @@ void NumericsAndMaterial(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   c.density = Optional(v, "density", spec.has_density(), spec.density(), 1308.0,
                        {100.0, 20000.0, false, false, "kg/m^3"});
   c.packing = Optional(v, "packing", spec.has_packing(), spec.packing(), 0.6, {0.3, 0.74});
-  c.polydispersity = Optional(v, "polydispersity", spec.has_polydispersity(),
-                              spec.polydispersity(), 0.05, {0.0, 0.2});
+  c.polydispersity = Optional(v, "polydispersity", spec.has_polydispersity(), spec.polydispersity(),
+                              0.05, {0.0, 0.2});
   // A preset's collision time is capped at the scene's stable limit (core/scene/fidelity.h); an
   // explicit collision_time is taken as given and checked later.
   if (!spec.has_collision_time() && v.status().ok())
@@ -218,9 +219,9 @@ void NumericsAndMaterial(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
 void Threads(const v1::JobSpec& spec, const ServerLimits& limits, Validator& v, SimConfig& c) {
   const double threads = spec.has_threads() ? spec.threads() : 0;
   v.Check("threads", threads, {0, 256});
-  c.threads = threads == 0 ? limits.hardware_threads
-                           : std::min(static_cast<int>(threads),
-                                      std::max(1, limits.hardware_threads));
+  c.threads = threads == 0
+                  ? limits.hardware_threads
+                  : std::min(static_cast<int>(threads), std::max(1, limits.hardware_threads));
 }
 
 void Outputs(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
@@ -244,8 +245,9 @@ Status CheckDerived(const SimConfig& c, const ServerLimits& limits) {
     if (Status f = CheckFidelity(c); !f.ok()) return f;
   }
   if (c.d > 0.25 * c.tumbler_radius) {
-    return InvalidArgument("d = " + Fmt(c.d) + " m is too large for tumbler_diameter = " +
-                           Fmt(2 * c.tumbler_radius) + " m: d must be at most tumbler_diameter / 8");
+    return InvalidArgument("d = " + Fmt(c.d) +
+                           " m is too large for tumbler_diameter = " + Fmt(2 * c.tumbler_radius) +
+                           " m: d must be at most tumbler_diameter / 8");
   }
   const int64_t n = BedParticleCount(c);
   if (n < 1) {
@@ -255,7 +257,8 @@ Status CheckDerived(const SimConfig& c, const ServerLimits& limits) {
   if (n > limits.max_bed_particles) {
     return InvalidArgument("particle count " + std::to_string(n) +
                            " (from fill, d, tumbler_diameter, packing) is above this server's "
-                           "limit of " + std::to_string(limits.max_bed_particles) +
+                           "limit of " +
+                           std::to_string(limits.max_bed_particles) +
                            " (demd --max-particles); lower fill or raise d");
   }
   const int64_t nw = EstimatedWallParticleCount(c);

@@ -5,8 +5,8 @@
 
 #include <cstdint>
 
-#include "core/scene/sim_config.h"
 #include "common/status.h"
+#include "core/scene/sim_config.h"
 #include "dem/v1/dem.pb.h"
 
 namespace dem {
@@ -15,8 +15,8 @@ struct ServerLimits {
   int64_t max_bed_particles = 2'000'000;
   int64_t max_wall_particles = 3'000'000;
   int hardware_threads = 1;  // threads = 0 resolves to this
-  // Refuse collision times and dt fractions outside the stable region (core/scene/fidelity.h). Off only
-  // for `demd run --unchecked-fidelity`, the stability sweep's way to find that region.
+  // Refuse collision times and dt fractions outside the stable region (core/scene/fidelity.h). Off
+  // only for `demd run --unchecked-fidelity`, the stability sweep's way to find that region.
   bool check_fidelity = true;
 };
 

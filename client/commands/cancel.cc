@@ -1,7 +1,6 @@
 // demctl cancel ID.
 #include "client/commands.h"
 
-
 #include "client/commands/command_util.h"
 
 namespace dem::client {

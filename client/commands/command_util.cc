@@ -3,7 +3,6 @@
 
 #include "client/job_format.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -64,8 +63,9 @@ grpc::Status GetJob(Context& ctx, const std::string& id, Job* job, bool wait_for
   grpc::ClientContext call;
   if (wait_for_server) {
     call.set_wait_for_ready(true);
-    call.set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::milliseconds(static_cast<long long>(ctx.reconnect_window_s * 1e3)));
+    call.set_deadline(
+        std::chrono::system_clock::now() +
+        std::chrono::milliseconds(static_cast<long long>(ctx.reconnect_window_s * 1e3)));
   } else {
     SetDeadline(ctx, call);
   }
@@ -87,10 +87,10 @@ int FailReconnect(Context& ctx, const std::string& action, const grpc::Status& s
 
 std::string StateLine(JobState state) { return "state    " + std::string(StateName(state)); }
 
-int ReportTerminal(Context& ctx, const std::string& id, JobState state, const std::string& message) {
+int ReportTerminal(Context& ctx, const std::string& id, JobState state,
+                   const std::string& message) {
   switch (state) {
-    case dem::v1::JOB_STATE_SUCCEEDED:
-      return kExitOk;
+    case dem::v1::JOB_STATE_SUCCEEDED: return kExitOk;
     case dem::v1::JOB_STATE_FAILED:
       return Fail(ctx, "job " + id + " failed" + (message.empty() ? "" : ": " + message),
                   kExitJobFailed);
@@ -134,7 +134,9 @@ int ExitCodeForStatus(const grpc::Status& status) {
 
 std::string DescribeStatus(const grpc::Status& status, std::string_view server, double timeout_s) {
   const std::string& m = status.error_message();
-  const auto with = [&m](const char* what) { return m.empty() ? std::string(what) : std::string(what) + ": " + m; };
+  const auto with = [&m](const char* what) {
+    return m.empty() ? std::string(what) : std::string(what) + ": " + m;
+  };
   switch (status.error_code()) {
     case grpc::StatusCode::OK: return "ok";
     case grpc::StatusCode::UNAVAILABLE:

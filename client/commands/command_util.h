@@ -25,7 +25,8 @@ std::string ToJson(const google::protobuf::Message& message);
 // A stream broken by the connection or by the server going away: worth resuming. demd ends open
 // streams with CANCELLED when it shuts down; we never cancel our own calls before reading ends.
 bool IsTransient(const grpc::Status& status);
-// The wait before resume `attempt` (1, 2, ...): reconnect_backoff_s doubled each time, capped at 4 s.
+// The wait before resume `attempt` (1, 2, ...): reconnect_backoff_s doubled each time, capped at 4
+// s.
 std::chrono::milliseconds Backoff(const Context& ctx, int attempt);
 // GetJob with the unary deadline, or, after a broken stream, waiting up to reconnect_window_s for
 // the server to come back (wait_for_ready rides out the channel's own reconnect backoff, which

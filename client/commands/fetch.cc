@@ -1,7 +1,6 @@
 // demctl fetch ID: streams the result into a temporary file, verifies size and SHA-256, renames.
 #include "client/commands.h"
 
-
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -126,9 +125,10 @@ int VerifyAndCommit(Context& ctx, const std::string& action, const std::string& 
   if (!dl.total)
     return Fail(ctx, action + ": the server sent no data; nothing written", kExitJobFailed);
   if (dl.written != *dl.total) {
-    return Fail(ctx, action + ": size mismatch: received " + std::to_string(dl.written) +
-                         " bytes, the server announced " + std::to_string(*dl.total) +
-                         "; nothing written to " + target,
+    return Fail(ctx,
+                action + ": size mismatch: received " + std::to_string(dl.written) +
+                    " bytes, the server announced " + std::to_string(*dl.total) +
+                    "; nothing written to " + target,
                 kExitJobFailed);
   }
   const std::string actual_sha = dl.sha.HexDigest();
@@ -136,15 +136,15 @@ int VerifyAndCommit(Context& ctx, const std::string& action, const std::string& 
   std::transform(expected_lower.begin(), expected_lower.end(), expected_lower.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (actual_sha != expected_lower) {
-    return Fail(ctx, action + ": SHA-256 mismatch: received " + actual_sha +
-                         ", the server announced " +
-                         (dl.expected_sha.empty() ? "(none)" : dl.expected_sha) +
-                         "; nothing written to " + target,
+    return Fail(ctx,
+                action + ": SHA-256 mismatch: received " + actual_sha + ", the server announced " +
+                    (dl.expected_sha.empty() ? "(none)" : dl.expected_sha) +
+                    "; nothing written to " + target,
                 kExitJobFailed);
   }
   if (!temp.Commit(target)) {
-    return Fail(ctx, action + ": cannot move the download to " + target + ": " +
-                         std::strerror(errno),
+    return Fail(ctx,
+                action + ": cannot move the download to " + target + ": " + std::strerror(errno),
                 kExitLocalIo);
   }
   ctx.out << target << ": " << dl.written << " bytes, sha256 " << actual_sha << " (verified)\n";
@@ -159,9 +159,10 @@ int RunFetch(Context& ctx, const FetchOptions& options) {
   const std::string action = "fetch " + options.id;
   TempFile temp;
   if (!temp.Create(target)) {
-    return Fail(ctx, action + ": cannot create a temporary file next to " + target + ": " +
-                         std::strerror(errno),
-                kExitLocalIo);
+    return Fail(
+        ctx,
+        action + ": cannot create a temporary file next to " + target + ": " + std::strerror(errno),
+        kExitLocalIo);
   }
   Download dl;
   int failures = 0;

@@ -1,7 +1,6 @@
 // demctl list: the jobs as a table or JSON, optionally of one state.
 #include "client/commands.h"
 
-
 #include "client/commands/command_util.h"
 #include "client/job_format.h"
 
@@ -12,9 +11,10 @@ int RunList(Context& ctx, const ListOptions& options) {
   if (options.state) {
     const auto state = ParseStateName(*options.state);
     if (!state) {
-      return Fail(ctx, "--state: \"" + *options.state +
-                           "\" is not a job state; expected queued, running, succeeded, failed or "
-                           "cancelled",
+      return Fail(ctx,
+                  "--state: \"" + *options.state +
+                      "\" is not a job state; expected queued, running, succeeded, failed or "
+                      "cancelled",
                   kExitUsage);
     }
     request.set_state(*state);

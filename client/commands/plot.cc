@@ -1,7 +1,6 @@
 // demctl plot RESULT.h5: runs client/plot/dem_plot.py on a local result file. No server.
 #include "client/commands.h"
 
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,7 +17,8 @@ namespace dem::client {
 std::string FindPlotScript() {
   namespace fs = std::filesystem;
   std::vector<fs::path> candidates;
-  if (const char* env = std::getenv("DEMCTL_PLOT_SCRIPT"); env != nullptr && *env) candidates.push_back(env);
+  if (const char* env = std::getenv("DEMCTL_PLOT_SCRIPT"); env != nullptr && *env)
+    candidates.push_back(env);
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
@@ -48,9 +48,10 @@ int RunPlot(std::ostream& err, const PlotOptions& options) {
     return fail("cannot read " + options.input + ": no such file", kExitUsage);
   const std::string script = FindPlotScript();
   if (script.empty()) {
-    return fail("cannot find dem_plot.py next to demctl or in the source tree; set "
-                "DEMCTL_PLOT_SCRIPT",
-                kExitLocalIo);
+    return fail(
+        "cannot find dem_plot.py next to demctl or in the source tree; set "
+        "DEMCTL_PLOT_SCRIPT",
+        kExitLocalIo);
   }
   const std::string python = PlotInterpreter();
   std::cout.flush();

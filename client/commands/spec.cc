@@ -1,7 +1,6 @@
 // The JobSpec of `demctl submit`: a --spec file in protobuf JSON, then every flag over it.
 #include "client/commands.h"
 
-
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
@@ -30,11 +29,11 @@ JobSpec ParseSpecJson(std::string_view json, std::string_view source) {
   JobSpec spec;
   google::protobuf::util::JsonParseOptions options;
   options.ignore_unknown_fields = false;
-  const auto status = google::protobuf::util::JsonStringToMessage(
-      std::string(json), &spec, options);
+  const auto status =
+      google::protobuf::util::JsonStringToMessage(std::string(json), &spec, options);
   if (!status.ok()) {
-    throw UsageError("--spec " + std::string(source) + ": not a JobSpec in protobuf JSON: " +
-                     std::string(status.message()));
+    throw UsageError("--spec " + std::string(source) +
+                     ": not a JobSpec in protobuf JSON: " + std::string(status.message()));
   }
   return spec;
 }
@@ -48,14 +47,15 @@ JobSpec BuildSpec(const SpecFlags& f, std::istream* stdin_stream) {
       text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     } else {
       std::ifstream in(*f.spec_file, std::ios::binary);
-      if (!in) throw UsageError("--spec " + *f.spec_file + ": cannot read: " + std::strerror(errno));
+      if (!in)
+        throw UsageError("--spec " + *f.spec_file + ": cannot read: " + std::strerror(errno));
       text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     }
     spec = ParseSpecJson(text, *f.spec_file);
   } else {
     std::string missing;
-    for (const auto& [value, flag] : {std::pair{&f.fill, "--fill"}, std::pair{&f.rpm, "--rpm"},
-                                      std::pair{&f.d, "--d"}}) {
+    for (const auto& [value, flag] :
+         {std::pair{&f.fill, "--fill"}, std::pair{&f.rpm, "--rpm"}, std::pair{&f.d, "--d"}}) {
       if (!*value) missing += missing.empty() ? flag : std::string(", ") + flag;
     }
     if (!missing.empty()) {
@@ -90,7 +90,9 @@ JobSpec BuildSpec(const SpecFlags& f, std::istream* stdin_stream) {
   SetNumber(f.polydispersity, "--polydispersity", D::kDimensionless,
             [&](double v) { spec.set_polydispersity(v); });
   SetNumber(f.settle_time, "--settle-time", D::kTime, [&](double v) { spec.set_settle_time(v); });
-  if (f.threads) spec.set_threads(static_cast<std::uint32_t>(ParseUnsigned(*f.threads, "--threads", UINT32_MAX)));
+  if (f.threads)
+    spec.set_threads(
+        static_cast<std::uint32_t>(ParseUnsigned(*f.threads, "--threads", UINT32_MAX)));
   if (f.name) spec.set_name(*f.name);
   if (f.fidelity) {
     if (*f.fidelity == "reference") {

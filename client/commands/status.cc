@@ -1,7 +1,6 @@
 // demctl status ID: one job, as a summary or as JSON.
 #include "client/commands.h"
 
-
 #include "client/commands/command_util.h"
 #include "client/job_format.h"
 

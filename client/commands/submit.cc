@@ -1,7 +1,6 @@
 // demctl submit: builds the spec, submits it, prints the id (and watches with --watch).
 #include "client/commands.h"
 
-
 #include "client/commands/command_util.h"
 #include "client/units.h"
 

@@ -1,7 +1,6 @@
 // demctl watch ID: follows a job's events to its end, resuming broken streams.
 #include "client/commands.h"
 
-
 #include <algorithm>
 #include <string>
 #include <thread>
@@ -96,12 +95,8 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
       failures = 0;
       if (event.seq() > 0) next_seq = event.seq() + 1;
       switch (event.kind_case()) {
-        case dem::v1::JobEvent::kProgress:
-          printer.Progress(event.progress());
-          break;
-        case dem::v1::JobEvent::kFrame:
-          printer.Line(FormatFrameLine(event.frame()));
-          break;
+        case dem::v1::JobEvent::kProgress: printer.Progress(event.progress()); break;
+        case dem::v1::JobEvent::kFrame: printer.Line(FormatFrameLine(event.frame())); break;
         case dem::v1::JobEvent::kState:
           printer.Line(StateLine(event.state()));
           if (IsTerminal(event.state())) {
@@ -109,8 +104,7 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
             terminal_message = event.message();
           }
           break;
-        default:
-          break;
+        default: break;
       }
     }
     status = reader->Finish();
@@ -127,10 +121,11 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
     }
     printer.Finish();
     if (++failures > ctx.max_reconnects) {
-      return Fail(ctx, action + ": gave up after " + std::to_string(ctx.max_reconnects) +
-                           " reconnects in a row" +
-                           (status.ok() ? std::string(": the stream keeps ending before the job")
-                                        : ": " + DescribeStatus(status, ctx.server, ctx.timeout_s)),
+      return Fail(ctx,
+                  action + ": gave up after " + std::to_string(ctx.max_reconnects) +
+                      " reconnects in a row" +
+                      (status.ok() ? std::string(": the stream keeps ending before the job")
+                                   : ": " + DescribeStatus(status, ctx.server, ctx.timeout_s)),
                   kExitUnavailable);
     }
     if (!status.ok()) {

@@ -42,8 +42,8 @@ BandTracker::BandTracker(double tumbler_radius, double cell_edge, const BandOpti
   const double cells = static_cast<double>(n_) * n_;
   interval_s_ = options.interval_s;
   if (std::isfinite(options.horizon_s) && options.max_values > 0)
-    interval_s_ = std::max(interval_s_,
-                           options.horizon_s * cells / static_cast<double>(options.max_values));
+    interval_s_ =
+        std::max(interval_s_, options.horizon_s * cells / static_cast<double>(options.max_values));
   volume_.assign(static_cast<size_t>(n_) * n_, 0.0);
 }
 
@@ -92,7 +92,8 @@ BandTracker::Snapshot BandTracker::Current() const {
   const double norm =
       1.0 / (static_cast<double>(current_samples_) * h_ * 2.0 * options_.slab_half_width * h_);
   s.compacity.resize(volume_.size());
-  for (size_t c = 0; c < volume_.size(); ++c) s.compacity[c] = static_cast<float>(volume_[c] * norm);
+  for (size_t c = 0; c < volume_.size(); ++c)
+    s.compacity[c] = static_cast<float>(volume_[c] * norm);
   return s;
 }
 
@@ -107,7 +108,8 @@ std::vector<double> BandTracker::SnapshotTimes() const {
   std::vector<double> times;
   times.reserve(snapshots_.size() + 1);
   for (const Snapshot& s : snapshots_) times.push_back(s.time_s);
-  if (current_samples_ > 0) times.push_back(current_time_sum_ / static_cast<double>(current_samples_));
+  if (current_samples_ > 0)
+    times.push_back(current_time_sum_ / static_cast<double>(current_samples_));
   return times;
 }
 

@@ -3,15 +3,15 @@
 // of the window are tagged by Particles::id (arrays get permuted). The band is a slab perpendicular
 // to the rotation axis x, so the rotation itself does not move it: only axial drift deforms it.
 //
-// At every sample the tagged particles with |y| <= slab_half_width (the cut face at y = 0, the front
-// half of the bed removed) add their solid volume to the (x, z) cell of their centre, on the cells of
-// the mean-field grid (MeanFieldAccumulator: same origin and edge h). Consecutive intervals of
-// interval_s of simulated time are kept as snapshots, compacity = mean tagged solid volume per cell
-// / (h x 2 slab_half_width x h), each with its mean sample time. Whole particles go to one cell, as
-// in the mean fields: exact on average over the slab.
+// At every sample the tagged particles with |y| <= slab_half_width (the cut face at y = 0, the
+// front half of the bed removed) add their solid volume to the (x, z) cell of their centre, on the
+// cells of the mean-field grid (MeanFieldAccumulator: same origin and edge h). Consecutive
+// intervals of interval_s of simulated time are kept as snapshots, compacity = mean tagged solid
+// volume per cell / (h x 2 slab_half_width x h), each with its mean sample time. Whole particles go
+// to one cell, as in the mean fields: exact on average over the slab.
 //
-// The particles must be seen after a whole number of circulations so that what was in the static bed
-// is back in the bed and what was in the layer back in the layer; the circulation time T (the
+// The particles must be seen after a whole number of circulations so that what was in the static
+// bed is back in the bed and what was in the layer back in the layer; the circulation time T (the
 // measured recirculation time) is known only at the end, so the snapshots are kept (a few kB each)
 // and Result(T) picks the one nearest tag_time + n T (ChooseBandSnapshot).
 #pragma once
@@ -41,8 +41,9 @@ struct BandOptions {
 
 // Which snapshot shows `circulations` circulations: the one whose time is nearest tag + n T. If the
 // window (up to `last_time_s`, the last sample) is shorter than n T, the largest whole n >= 1 that
-// fits; if not even one fits, the last snapshot, with the fraction (its time - tag) / T. A T that is
-// not positive and finite (no recirculation measured) gives the last snapshot and NaN circulations.
+// fits; if not even one fits, the last snapshot, with the fraction (its time - tag) / T. A T that
+// is not positive and finite (no recirculation measured) gives the last snapshot and NaN
+// circulations.
 struct BandChoice {
   size_t index = 0;
   double circulations = std::numeric_limits<double>::quiet_NaN();
@@ -57,8 +58,8 @@ class BandTracker {
 
   // One sample at simulated time t_s; the first one tags the band.
   void Observe(const Particles& p, double t_s);
-  // The first snapshot and the one ChooseBandSnapshot picks for T = circulation_time_s; an unfinished
-  // last interval counts as a snapshot. No sample seen: snapshots = 0, empty arrays.
+  // The first snapshot and the one ChooseBandSnapshot picks for T = circulation_time_s; an
+  // unfinished last interval counts as a snapshot. No sample seen: snapshots = 0, empty arrays.
   BandDeformation Result(double circulation_time_s) const;
 
   int64_t tagged_particles() const { return tagged_count_; }

@@ -260,7 +260,8 @@ StreamwiseProfile ComputeStreamwiseProfile(const MeanFields& fields, double angl
 // downstream, where they run into it. Defaults +-45 degrees place a and c at +-0.71 of the circle's
 // radius along the stream from its centre; for R = 0.07 m, beta = 28 deg, z0 = -0.02 m their wall
 // points lie at y = +0.051 and -0.033 m (c next to the downstream plane y = -0.035 m), b at
-// +0.009 m. The velocity v_f is the in-plane component perpendicular to the line, positive downstream.
+// +0.009 m. The velocity v_f is the in-plane component perpendicular to the line, positive
+// downstream.
 
 struct WallLineAngles {
   double a_deg = -45.0, b_deg = 0.0, c_deg = 45.0;

@@ -1,6 +1,6 @@
-// Time-averaged fields on a cubic grid covering the tumbler (an analyzer: reads the particles only).
-// Each snapshot assigns every particle wholly to the cell of its centre: the mass-weighted mean
-// velocity is sum(m v) / sum(m) over all snapshots, the compacity sum(V_p) / (snapshots x cell
+// Time-averaged fields on a cubic grid covering the tumbler (an analyzer: reads the particles
+// only). Each snapshot assigns every particle wholly to the cell of its centre: the mass-weighted
+// mean velocity is sum(m v) / sum(m) over all snapshots, the compacity sum(V_p) / (snapshots x cell
 // volume). Assigning whole particles to one cell is exact on average for cells much larger than a
 // particle and noisy for cells near d; the default cell edge 2 d is the paper's compromise. Only
 // cells whose eight corners are inside the sphere are marked valid (SPEC "Observables").
@@ -12,8 +12,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/engine/particles.h"
 #include "core/analysis/mean_fields.h"
+#include "core/engine/particles.h"
 
 namespace dem {
 
@@ -26,9 +26,9 @@ class MeanFieldAccumulator {
 
   MeanFields Result(double window_start_s, double window_end_s) const;
   // The x = 0 slice of the current averages, with the angle of repose, the centre flowing-layer
-  // thickness and the surface speed computed by ComputeBulkObservables on the running fields, as the
-  // final observables are (a frame at the window's end shows the final values). Builds the whole
-  // field, O(cells): cheap next to the steps between frames.
+  // thickness and the surface speed computed by ComputeBulkObservables on the running fields, as
+  // the final observables are (a frame at the window's end shows the final values). Builds the
+  // whole field, O(cells): cheap next to the steps between frames.
   FieldFrame Frame(double window_start_s, double window_end_s) const;
 
   int n() const { return n_; }

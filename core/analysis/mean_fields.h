@@ -11,8 +11,8 @@
 namespace dem {
 
 // Cells each side of the central one of the grid of edge `cell` covering a sphere of `radius`: an
-// odd count per axis, one cell centred at the origin (MeanFieldAccumulator; BandTracker uses the same
-// cells in x and z).
+// odd count per axis, one cell centred at the origin (MeanFieldAccumulator; BandTracker uses the
+// same cells in x and z).
 inline int GridHalfCells(double radius, double cell) {
   return static_cast<int>(std::ceil(radius / cell - 0.5));
 }
@@ -20,8 +20,8 @@ inline int GridHalfCells(double radius, double cell) {
 // Time-averaged fields on a cubic grid (row-major, x fastest: index = (iz * ny + iy) * nx + ix).
 struct MeanFields {
   int nx = 0, ny = 0, nz = 0;
-  double origin[3] = {0, 0, 0};   // centre of cell (0,0,0), m
-  double spacing = 0.0;           // m
+  double origin[3] = {0, 0, 0};  // centre of cell (0,0,0), m
+  double spacing = 0.0;          // m
   double window_start_s = 0.0, window_end_s = 0.0;
   std::vector<double> velocity;   // nz*ny*nx*3, m/s, mass-weighted
   std::vector<double> compacity;  // nz*ny*nx, solid volume fraction

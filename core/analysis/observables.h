@@ -1,8 +1,8 @@
-// The paper's observables (SPEC "Observables"), derived once from the accumulated mean fields at the
-// end of the sampling window, and the running subset streamed in WatchJob frames. Both go through
-// ComputeBulkObservables, so a frame taken at the end of the window shows the final values.
-// Pure analysis (core/analysis/field_analysis.h) over MeanFields, plus near-wall particle snapshots for the
-// second slip estimate and the recirculation tracker (core/analysis/recirculation.h).
+// The paper's observables (SPEC "Observables"), derived once from the accumulated mean fields at
+// the end of the sampling window, and the running subset streamed in WatchJob frames. Both go
+// through ComputeBulkObservables, so a frame taken at the end of the window shows the final values.
+// Pure analysis (core/analysis/field_analysis.h) over MeanFields, plus near-wall particle snapshots
+// for the second slip estimate and the recirculation tracker (core/analysis/recirculation.h).
 #pragma once
 
 #include <cstdint>
@@ -10,8 +10,8 @@
 
 #include "core/analysis/field_analysis.h"
 #include "core/analysis/mean_fields.h"
-#include "core/engine/particles.h"
 #include "core/analysis/recirculation.h"
+#include "core/engine/particles.h"
 #include "core/scene/sim_config.h"
 
 namespace dem {
@@ -50,21 +50,21 @@ struct WallLineResult {
   ParticleSlip particle_slip;  // mean velocity of the particles at the wall near the surface
 };
 
-// The band deformation (SPEC "Observables"; computed by BandTracker, core/analysis/band_tracker.h): the
-// compacity of the particles tagged in x_min <= x <= x_max at the start of sampling, counting only
-// those in the slab |y| <= slab_half_width (the cut face at y = 0), on the (x, z) cells of the
-// mean-field grid, averaged over intervals of interval_s. `initial` is the first interval; the final
-// one is the interval nearest tag_time + circulations T (T the measured recirculation time).
+// The band deformation (SPEC "Observables"; computed by BandTracker, core/analysis/band_tracker.h):
+// the compacity of the particles tagged in x_min <= x <= x_max at the start of sampling, counting
+// only those in the slab |y| <= slab_half_width (the cut face at y = 0), on the (x, z) cells of the
+// mean-field grid, averaged over intervals of interval_s. `initial` is the first interval; the
+// final one is the interval nearest tag_time + circulations T (T the measured recirculation time).
 struct BandDeformation {
   double x_min_m = 0.0 / 0.0, x_max_m = 0.0 / 0.0;
   double slab_half_width_m = 0.0 / 0.0;
   int64_t tagged_particles = 0;
   double tag_time_s = 0.0 / 0.0;  // simulated time of the tagging (first sample of the window)
   int nx = 0, nz = 0;
-  double origin[2] = {0.0, 0.0};  // centre of cell (0, 0): x, z, m (the mean-field grid's)
-  double spacing = 0.0;           // m
-  double interval_s = 0.0 / 0.0;  // averaging interval of one snapshot
-  int64_t snapshots = 0;          // snapshots kept (the last one may be a partial interval)
+  double origin[2] = {0.0, 0.0};         // centre of cell (0, 0): x, z, m (the mean-field grid's)
+  double spacing = 0.0;                  // m
+  double interval_s = 0.0 / 0.0;         // averaging interval of one snapshot
+  int64_t snapshots = 0;                 // snapshots kept (the last one may be a partial interval)
   double initial_time_s = 0.0 / 0.0;     // mean sample time of the first interval
   std::vector<float> initial_compacity;  // nz*nx, x fastest
   double time_s = 0.0 / 0.0;             // mean sample time of the chosen interval

@@ -1,21 +1,22 @@
 // Recirculation time (an analyzer: reads the particles only): how long a particle takes from one
-// entry into the flowing layer to the next, i.e. one trip down the surface and back up with the bed.
+// entry into the flowing layer to the next, i.e. one trip down the surface and back up with the
+// bed.
 //
 // A particle is in the flowing layer while it moves relative to solid-body rotation: with
 // u = |v - omega x-hat x r| (solid body v = omega (0, -z, y)), it enters when u exceeds
-// enter_fraction * omega R and leaves when u falls below leave_fraction * omega R. The bed rises with
-// the wall at u ~ 0, the layer runs at several omega R; the hysteresis keeps a particle hovering near
-// the lower boundary (where u ~ omega |z|, a fraction of omega R) from counting as many entries, and
-// a return to the layer counts as a new entry only after min_bed_fraction of a revolution spent in
-// the bed (collisional fluctuations in the layer can dip below the exit threshold for a moment; a
-// real trip through the bed takes a good part of a revolution). The thresholds set where a trip
-// starts, not its length, so the result depends on them only weakly.
+// enter_fraction * omega R and leaves when u falls below leave_fraction * omega R. The bed rises
+// with the wall at u ~ 0, the layer runs at several omega R; the hysteresis keeps a particle
+// hovering near the lower boundary (where u ~ omega |z|, a fraction of omega R) from counting as
+// many entries, and a return to the layer counts as a new entry only after min_bed_fraction of a
+// revolution spent in the bed (collisional fluctuations in the layer can dip below the exit
+// threshold for a moment; a real trip through the bed takes a good part of a revolution). The
+// thresholds set where a trip starts, not its length, so the result depends on them only weakly.
 //
 // The recirculation time is the mean over particles of each particle's mean interval between
 // successive entries within the sampling window; particles with fewer than two entries do not count
 // (so a window shorter than a trip gives NaN, and a short window favours the quicker trips). A
-// particle already in the layer at the first observation has no known entry time: it counts from its
-// next entry.
+// particle already in the layer at the first observation has no known entry time: it counts from
+// its next entry.
 #pragma once
 
 #include <cstdint>
@@ -26,8 +27,8 @@
 namespace dem {
 
 struct RecirculationOptions {
-  double enter_fraction = 0.5;   // of the wall speed omega R
-  double leave_fraction = 0.25;  // of omega R; below enter_fraction
+  double enter_fraction = 0.5;    // of the wall speed omega R
+  double leave_fraction = 0.25;   // of omega R; below enter_fraction
   double min_bed_fraction = 0.1;  // of a revolution, 2 pi / omega
 };
 

@@ -1,16 +1,17 @@
 // Pair forces over the neighbour list: the loop is written once, as a template over the pair
-// evaluator (HOOMD style), so the contact law is inlined into it and there is no virtual call in the
-// inner loop. The loop itself knows nothing of the law beyond its inputs: the pair geometry, reduced
-// mass, relative velocity at the contact point and the stored history.
+// evaluator (HOOMD style), so the contact law is inlined into it and there is no virtual call in
+// the inner loop. The loop itself knows nothing of the law beyond its inputs: the pair geometry,
+// reduced mass, relative velocity at the contact point and the stored history.
 //
 // Threads without atomic adds, deterministic: thread t owns the contiguous rows [i0, i1) (a fixed
 // split balanced by estimated work, see BalancedShare) and writes forces of particles in its own
-// range straight into Particles::f; a reaction on a particle j >= i1 (only higher indices occur: the
-// list is a half list with j > i) goes to the thread's private buffer. Once the lower threads'
+// range straight into Particles::f; a reaction on a particle j >= i1 (only higher indices occur:
+// the list is a half list with j > i) goes to the thread's private buffer. Once the lower threads'
 // passes are done (a flag per thread, no barrier), each thread adds into its own range the buffers
 // of the lower threads in thread order, and clears what it read. The sums therefore have a fixed
 // order for a given thread count, and each buffer is touched only over the range its thread
-// actually reached, which is short when the particles are sorted by cell (core/engine/neighbor_list.h).
+// actually reached, which is short when the particles are sorted by cell
+// (core/engine/neighbor_list.h).
 #pragma once
 
 #include <algorithm>
@@ -28,14 +29,14 @@
 
 namespace dem {
 
-// [begin, end) of thread t's share of the rows, balanced by estimated work (`work` is the prefix sum
-// of per-row costs, NeighborList::work_) rather than by row count: the dense, immobile bottom of the
-// bed has several times more touching pairs per row than the loose flowing layer, and the rows are
-// sorted by cell, so an even split by rows would leave one thread waiting for the other. The drift
-// (VelocityVerlet::KickDrift) splits the particles the same way, so each thread moves those whose
-// forces it computes.
-inline void BalancedShare(const std::vector<uint64_t>& work, size_t n, int t, int nt,
-                          size_t* begin, size_t* end) {
+// [begin, end) of thread t's share of the rows, balanced by estimated work (`work` is the prefix
+// sum of per-row costs, NeighborList::work_) rather than by row count: the dense, immobile bottom
+// of the bed has several times more touching pairs per row than the loose flowing layer, and the
+// rows are sorted by cell, so an even split by rows would leave one thread waiting for the other.
+// The drift (VelocityVerlet::KickDrift) splits the particles the same way, so each thread moves
+// those whose forces it computes.
+inline void BalancedShare(const std::vector<uint64_t>& work, size_t n, int t, int nt, size_t* begin,
+                          size_t* end) {
   auto first_at = [&](int k) -> size_t {
     if (k <= 0) return 0;
     if (k >= nt) return n;
@@ -70,9 +71,9 @@ class PairForceCompute {
   // Sets p.f and p.torque to the pair forces (the previous values are discarded) and returns the
   // largest overlap / (r_i + r_j) among touching pairs. Then, still inside the parallel region and
   // as soon as the pair forces of some of its rows are complete, each thread calls
-  // `rows_done(begin, end, &max_ratio)` on them, twice (two ranges that together cover its rows): the
-  // caller adds there what only touches those particles (wall contacts, the closing half kick) while
-  // they are in cache, without another fork and join.
+  // `rows_done(begin, end, &max_ratio)` on them, twice (two ranges that together cover its rows):
+  // the caller adds there what only touches those particles (wall contacts, the closing half kick)
+  // while they are in cache, without another fork and join.
   template <class Evaluator, class RowsDone>
   double Compute(const Evaluator& eval, NeighborList& list, Particles& p, int threads,
                  RowsDone&& rows_done);
@@ -134,17 +135,17 @@ class PairForceCompute {
 //     whose flag drops from 1 to 0 has just separated and its spring is cleared, so that its next
 //     contact starts afresh.
 //  2. the contact law on the block's contacts, simd::kLanes at a time (four with AVX2): each lane's
-//     inputs are gathered, then the law runs once on packs of doubles (core/engine/simd.h), with selects
-//     where a scalar law would branch, and writes the block's result columns. Contacts of different
-//     rows overlap here, where a loop per row would wait on each row's one or two chains of square
-//     roots and divisions and mispredict whether a contact slides.
+//     inputs are gathered, then the law runs once on packs of doubles (core/engine/simd.h), with
+//     selects where a scalar law would branch, and writes the block's result columns. Contacts of
+//     different rows overlap here, where a loop per row would wait on each row's one or two chains
+//     of square roots and divisions and mispredict whether a contact slides.
 //  3. the scatter of the results into forces, torques and histories, in contact order (so in a
 //     fixed order for a given thread count), scalar because two contacts of a block may share a
 //     particle.
 // Passes 2 and 3 of a block run after pass 1 of the next one, and pass 1 prefetches what passes 2
-// and 3 will read of each contact's partner j: on a large bed j lies a cell slab away in memory, out
-// of cache, and the velocities, spins, forces and torques of j are four separate arrays. The two
-// blocks' entries are disjoint, so the order of their passes does not matter.
+// and 3 will read of each contact's partner j: on a large bed j lies a cell slab away in memory,
+// out of cache, and the velocities, spins, forces and torques of j are four separate arrays. The
+// two blocks' entries are disjoint, so the order of their passes does not matter.
 template <class Evaluator, class RowsDone>
 double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Particles& p,
                                  int threads, RowsDone&& rows_done) {

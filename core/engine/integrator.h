@@ -1,10 +1,11 @@
-// Velocity Verlet for positions, velocities and angular velocities (spheres need no orientation), in
-// the kick-drift-kick form of LAMMPS fix nve/sphere:
+// Velocity Verlet for positions, velocities and angular velocities (spheres need no orientation),
+// in the kick-drift-kick form of LAMMPS fix nve/sphere:
 //   v(t + dt/2) = v(t) + dt/2 a(t);   x(t + dt) = x(t) + dt v(t + dt/2);   forces at x(t + dt);
 //   v(t + dt)   = v(t + dt/2) + dt/2 a(t + dt),
-// and the same for omega with torque / I. Velocity-dependent forces (damping, tangential spring) see
-// the half-step velocities, as in LAMMPS. The drift also returns the largest squared displacement since
-// the neighbour list was built, so the rebuild test costs no extra pass over the particles.
+// and the same for omega with torque / I. Velocity-dependent forces (damping, tangential spring)
+// see the half-step velocities, as in LAMMPS. The drift also returns the largest squared
+// displacement since the neighbour list was built, so the rebuild test costs no extra pass over the
+// particles.
 #pragma once
 
 #include <algorithm>

@@ -1,8 +1,8 @@
 // Verlet list built from a cell list: the half list (j > i) of every pair whose surfaces are closer
-// than `skin`, in CSR form, with each pair's tangential contact history stored next to it (as LAMMPS
-// does with fix NEIGH_HISTORY). The list stays valid until some particle has moved more than skin / 2
-// since the build; histories of pairs in contact are carried over each rebuild, also across the
-// locality reordering of the particle arrays.
+// than `skin`, in CSR form, with each pair's tangential contact history stored next to it (as
+// LAMMPS does with fix NEIGH_HISTORY). The list stays valid until some particle has moved more than
+// skin / 2 since the build; histories of pairs in contact are carried over each rebuild, also
+// across the locality reordering of the particle arrays.
 #pragma once
 
 #include <cstdint>
@@ -23,11 +23,11 @@ class CellGrid {
   int nz() const { return n_[2]; }
   int CellCoord(double value, int axis) const;
   // Cells are numbered with the axis of largest extent varying slowest and that of smallest extent
-  // fastest. Particles sorted by cell then find their neighbours (the 3 x 3 x 3 cells around theirs)
-  // within two of the thinnest slabs of the grid: for a tumbler bed, slabs across the rotation axis
-  // rather than horizontal ones through the whole wide bottom, 2-3 times fewer particles (about 12%
-  // faster at 492,688 particles; thinner slabs still, by tiling the cells, gained nothing more:
-  // bench/RESULTS.md).
+  // fastest. Particles sorted by cell then find their neighbours (the 3 x 3 x 3 cells around
+  // theirs) within two of the thinnest slabs of the grid: for a tumbler bed, slabs across the
+  // rotation axis rather than horizontal ones through the whole wide bottom, 2-3 times fewer
+  // particles (about 12% faster at 492,688 particles; thinner slabs still, by tiling the cells,
+  // gained nothing more: bench/RESULTS.md).
   size_t CellIndex(int ix, int iy, int iz) const {
     return static_cast<size_t>(ix) * stride_[0] + static_cast<size_t>(iy) * stride_[1] +
            static_cast<size_t>(iz) * stride_[2];
@@ -54,8 +54,8 @@ class NeighborList {
   bool keep_history() const { return keep_history_; }
 
   // Rebuilds the list for the current positions. `previous_index[k]` is the index particle k had
-  // when the list was last built (empty: unchanged indices); contact histories of touching pairs are
-  // copied from the old list. `threads` >= 1.
+  // when the list was last built (empty: unchanged indices); contact histories of touching pairs
+  // are copied from the old list. `threads` >= 1.
   void Build(const Particles& p, const std::vector<uint32_t>& previous_index, int threads);
 
   // Positions at the last build; the integrator's drift returns the largest squared displacement
@@ -102,11 +102,11 @@ class NeighborList {
   void FindRows(const Particles& p, int threads, std::vector<uint32_t>& count,
                 std::vector<std::vector<uint32_t>>& cols) const;
   // start_, j_ and reach_ from the rows, concatenated in thread order.
-  void PackRows(const std::vector<uint32_t>& count,
-                const std::vector<std::vector<uint32_t>>& cols);
+  void PackRows(const std::vector<uint32_t>& count, const std::vector<std::vector<uint32_t>>& cols);
   // Pairs touching now: their count per row (for the thread split), and with history their flag
   // and, if they were listed before, their spring. Returns the counts.
-  std::vector<uint32_t> MarkTouching(const Particles& p, const std::vector<uint32_t>& previous_index,
+  std::vector<uint32_t> MarkTouching(const Particles& p,
+                                     const std::vector<uint32_t>& previous_index,
                                      const OldList& old, int threads);
 
   double skin_;

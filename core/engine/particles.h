@@ -1,5 +1,5 @@
-// Bed particles as a structure of arrays. Only the engine's integrator and force compute write these;
-// analyzers (kinetic energy, mean fields, guards) read them.
+// Bed particles as a structure of arrays. Only the engine's integrator and force compute write
+// these; analyzers (kinetic energy, mean fields, guards) read them.
 //
 // Arrays may be permuted for memory locality at neighbour-list rebuilds (see NeighborList): `id`
 // keeps each particle's original index so that outputs come back in insertion order.
@@ -17,12 +17,12 @@ using Vec3 = Eigen::Vector3d;
 
 struct Particles {
   // State
-  std::vector<Vec3> x;      // position, m
-  std::vector<Vec3> v;      // velocity, m/s
-  std::vector<Vec3> w;      // angular velocity, rad/s
+  std::vector<Vec3> x;  // position, m
+  std::vector<Vec3> v;  // velocity, m/s
+  std::vector<Vec3> w;  // angular velocity, rad/s
   // Accumulators of the current step
-  std::vector<Vec3> f;      // force, N
-  std::vector<Vec3> torque; // torque, N m
+  std::vector<Vec3> f;       // force, N
+  std::vector<Vec3> torque;  // torque, N m
   // Constant per particle
   std::vector<double> radius;       // m
   std::vector<double> mass;         // kg

@@ -1,7 +1,7 @@
-// The rough wall of SPEC "Walls": a rigid monolayer of fixed spheres of diameter d_w whose centres lie
-// on the sphere of radius R + d_w/2, so that their inner surfaces are at R. Wall particles are fixed
-// in the tumbler's frame: they are generated once (core/scene/rough_wall_generator.h), binned once
-// in that frame (here), and never integrated.
+// The rough wall of SPEC "Walls": a rigid monolayer of fixed spheres of diameter d_w whose centres
+// lie on the sphere of radius R + d_w/2, so that their inner surfaces are at R. Wall particles are
+// fixed in the tumbler's frame: they are generated once (core/scene/rough_wall_generator.h), binned
+// once in that frame (here), and never integrated.
 #pragma once
 
 #include <cassert>
@@ -27,17 +27,17 @@ class RoughWall {
   const Eigen::Vector3d& centre(size_t k) const { return centres_[k]; }
   const std::vector<Eigen::Vector3d>& centres() const { return centres_; }
 
-  // Calls f(k) for every wall particle k whose centre is within `radius` (<= max_query_radius) of p,
-  // p in the tumbler frame. Order is deterministic.
+  // Calls f(k) for every wall particle k whose centre is within `radius` (<= max_query_radius) of
+  // p, p in the tumbler frame. Order is deterministic.
   template <class F>
   void ForEachWithin(const Eigen::Vector3d& p, double radius, F&& f) const;
 
  private:
   std::vector<Eigen::Vector3d> centres_;
   double dw_;
-  double cell_;            // grid cell edge, >= max_query_radius (larger to bound memory)
-  double lo_;              // grid covers [lo_, lo_ + n_ * cell_)^3
-  int n_;                  // cells per axis
+  double cell_;  // grid cell edge, >= max_query_radius (larger to bound memory)
+  double lo_;    // grid covers [lo_, lo_ + n_ * cell_)^3
+  int n_;        // cells per axis
   std::vector<uint32_t> cell_start_;  // n_^3 + 1 offsets into order_ (CSR)
   std::vector<uint32_t> order_;       // wall indices sorted by cell
 };

@@ -21,10 +21,10 @@ void RoughWallContacts::Build(const Particles& p, double theta,
   old_zeta.swap(zeta_);
 
   // A particle touching a wall sphere has |x| >= R - r (wall inner surfaces are at R), so only
-  // particles beyond R - r - skin can reach one before the next build. Each thread lists a contiguous
-  // block of rows; the blocks are concatenated in thread order, so the result does not depend on the
-  // thread count. (On a 1 mm bed the shell is some 60,000 particles, rebuilt every 150 steps: a
-  // serial build there held up the second thread.)
+  // particles beyond R - r - skin can reach one before the next build. Each thread lists a
+  // contiguous block of rows; the blocks are concatenated in thread order, so the result does not
+  // depend on the thread count. (On a 1 mm bed the shell is some 60,000 particles, rebuilt every
+  // 150 steps: a serial build there held up the second thread.)
   const int nt = std::max(1, threads);
   std::vector<uint32_t> count(n, 0);
   std::vector<std::vector<uint32_t>> rows_of(nt), cols_of(nt);
@@ -86,7 +86,8 @@ bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, int threa
   // enough to pay for a fork and join (a few microseconds).
   double worst = 0.0;
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && m > 512) \
-    reduction(max : worst)
+    reduction(max                                                                          \
+              : worst)
   for (int64_t q = 0; q < m; ++q) {
     const Vec3 xt = RotateX(p.x[particles_[q]], c, -s);
     worst = std::max(worst, (xt - x_ref_tumbler_[q]).squaredNorm());

@@ -1,9 +1,10 @@
-// Contacts between bed particles and the rough wall (core/engine/rough_wall.h). The wall particles are fixed
-// in the tumbler frame, which is turned by an angle theta about the x axis relative to the lab frame:
-// they are never integrated nor re-binned. At each list build every bed particle near the wall is
-// turned into the tumbler frame (rotation by -theta) and the wall grid gives its candidate wall
-// particles; between builds a wall centre is turned into the lab frame (rotation by theta) to evaluate
-// the contact with the same kernel as everywhere (infinite mass, wall velocity Omega x r_w).
+// Contacts between bed particles and the rough wall (core/engine/rough_wall.h). The wall particles
+// are fixed in the tumbler frame, which is turned by an angle theta about the x axis relative to
+// the lab frame: they are never integrated nor re-binned. At each list build every bed particle
+// near the wall is turned into the tumbler frame (rotation by -theta) and the wall grid gives its
+// candidate wall particles; between builds a wall centre is turned into the lab frame (rotation by
+// theta) to evaluate the contact with the same kernel as everywhere (infinite mass, wall velocity
+// Omega x r_w).
 //
 // The list stays valid while no candidate has moved more than skin/2 in the tumbler frame (the wall
 // turning under a resting particle counts), in addition to the lab-frame test of the pair list.
@@ -28,7 +29,9 @@ class RoughWallContacts {
  public:
   RoughWallContacts(std::shared_ptr<const RoughWall> wall, double tumbler_radius, double skin,
                     bool keep_history)
-      : wall_(std::move(wall)), tumbler_radius_(tumbler_radius), skin_(skin),
+      : wall_(std::move(wall)),
+        tumbler_radius_(tumbler_radius),
+        skin_(skin),
         keep_history_(keep_history) {}
 
   const RoughWall& wall() const { return *wall_; }
@@ -37,7 +40,8 @@ class RoughWallContacts {
   void set_skin(double skin) { skin_ = skin; }
   size_t pair_count() const { return k_.size(); }
 
-  // Rebuilds the candidate pairs at tumbler angle theta. `previous_index` as in NeighborList::Build.
+  // Rebuilds the candidate pairs at tumbler angle theta. `previous_index` as in
+  // NeighborList::Build.
   void Build(const Particles& p, double theta, const std::vector<uint32_t>& previous_index,
              int threads);
   // True when a candidate moved more than skin/2 in the tumbler frame since the build.

@@ -1,9 +1,10 @@
-// Packs of doubles for the pair loop's contact law (core/engine/force_compute.h): the law is written once
-// as a template over its number type (core/engine/contact_law.h), and instantiated both for `double` (walls,
-// tests, the reference) and for Pack, a GCC vector of kLanes doubles that the compiler maps onto
-// AVX2 (4 lanes, x86-64-v3 builds) or SSE2 (2 lanes, baseline x86-64). Arithmetic between a Pack and
-// a double broadcasts the double; a comparison gives a lane mask, and Select picks per lane, which
-// is how the law's two cases (sliding or sticking, a zero history) stay free of branches.
+// Packs of doubles for the pair loop's contact law (core/engine/force_compute.h): the law is
+// written once as a template over its number type (core/engine/contact_law.h), and instantiated
+// both for `double` (walls, tests, the reference) and for Pack, a GCC vector of kLanes doubles that
+// the compiler maps onto AVX2 (4 lanes, x86-64-v3 builds) or SSE2 (2 lanes, baseline x86-64).
+// Arithmetic between a Pack and a double broadcasts the double; a comparison gives a lane mask, and
+// Select picks per lane, which is how the law's two cases (sliding or sticking, a zero history)
+// stay free of branches.
 #pragma once
 
 #include <cmath>
@@ -28,7 +29,9 @@ inline double Select(bool m, double a, double b) { return m ? a : b; }
 template <class T>
 inline T Splat(double x);
 template <>
-inline double Splat<double>(double x) { return x; }
+inline double Splat<double>(double x) {
+  return x;
+}
 
 inline Pack Sqrt(Pack x) {
 #if defined(__AVX2__)
@@ -43,9 +46,13 @@ inline Pack Sqrt(Pack x) {
 }
 inline Pack Abs(Pack x) { return x < 0.0 ? -x : x; }
 template <class Mask>
-inline Pack Select(Mask m, Pack a, Pack b) { return m ? a : b; }
+inline Pack Select(Mask m, Pack a, Pack b) {
+  return m ? a : b;
+}
 template <>
-inline Pack Splat<Pack>(double x) { return Pack{} + x; }
+inline Pack Splat<Pack>(double x) {
+  return Pack{} + x;
+}
 
 inline Pack Load(const double* p) {
   Pack r;

@@ -11,11 +11,11 @@
 namespace dem {
 
 struct Species {
-  double density = 1308.0;        // kg/m^3
-  double restitution = 0.87;      // e, normal coefficient of restitution of any binary contact
-  double collision_time = 1e-4;   // tc, s: duration of any binary contact
-  double friction = 0.7;          // particle-particle Coulomb coefficient
-  double wall_friction = 0.7;     // particle-wall Coulomb coefficient
+  double density = 1308.0;       // kg/m^3
+  double restitution = 0.87;     // e, normal coefficient of restitution of any binary contact
+  double collision_time = 1e-4;  // tc, s: duration of any binary contact
+  double friction = 0.7;         // particle-particle Coulomb coefficient
+  double wall_friction = 0.7;    // particle-wall Coulomb coefficient
   double tangential_stiffness_ratio = 2.0 / 7.0;  // k_s / k_n (not in the paper; see contact_law.h)
 };
 
@@ -38,7 +38,9 @@ inline ContactParams MakeContactParams(const Species& s, double mu) {
   p.mu = mu;
   return p;
 }
-inline ContactParams ParticleContactParams(const Species& s) { return MakeContactParams(s, s.friction); }
+inline ContactParams ParticleContactParams(const Species& s) {
+  return MakeContactParams(s, s.friction);
+}
 inline ContactParams WallContactParams(const Species& s) {
   return MakeContactParams(s, s.wall_friction);
 }

@@ -1,13 +1,16 @@
-// Walls: bodies of infinite mass that reuse the particle contact kernel (core/engine/contact_law.h) with
-// m_eff = m_i. Each wall type only supplies the contact geometry (normal, overlap, velocity of the wall
-// at the contact point); ApplyWallContact does the rest, so every wall obeys exactly the same law.
+// Walls: bodies of infinite mass that reuse the particle contact kernel (core/engine/contact_law.h)
+// with m_eff = m_i. Each wall type only supplies the contact geometry (normal, overlap, velocity of
+// the wall at the contact point); ApplyWallContact does the rest, so every wall obeys exactly the
+// same law.
 //
-//  - SmoothSphereWall: the inside of a sphere of radius R centred at the origin, rotating rigidly with
+//  - SmoothSphereWall: the inside of a sphere of radius R centred at the origin, rotating rigidly
+//  with
 //    angular velocity Omega (the tumbler). One possible contact per particle, history per particle.
 //    Only particles near the surface (|x| > R - r - skin at the last list build) are tested.
 //  - PlaneWall: a fixed half-space boundary (tests: inclines, flat impacts). Every particle is
 //    tested; history per particle.
-//  - The rough wall (fixed spheres rotating with the tumbler) is in core/engine/rough_wall_contacts.h.
+//  - The rough wall (fixed spheres rotating with the tumbler) is in
+//  core/engine/rough_wall_contacts.h.
 #pragma once
 
 #include <algorithm>
@@ -21,12 +24,12 @@ namespace dem {
 
 // Applies one wall contact to particle i: n points from the wall into the particle, delta > 0,
 // wall_velocity is the wall's velocity at the contact point, `reach` the pair size used for the
-// overlap ratio (the particle diameter for a flat wall, r_i + r_w for a wall sphere). In components,
-// like the pair loop: the rough wall calls it for every touching wall sphere.
+// overlap ratio (the particle diameter for a flat wall, r_i + r_w for a wall sphere). In
+// components, like the pair loop: the rough wall calls it for every touching wall sphere.
 template <bool kFriction>
-inline void ApplyWallContact(const ContactParams& params, double dt, const double n[3], double delta,
-                             const double wall_velocity[3], double reach, size_t i, Particles& p,
-                             Vec3* zeta, double* max_overlap_ratio) {
+inline void ApplyWallContact(const ContactParams& params, double dt, const double n[3],
+                             double delta, const double wall_velocity[3], double reach, size_t i,
+                             Particles& p, Vec3* zeta, double* max_overlap_ratio) {
   const double ri = p.radius[i];
   const double* vi = p.v[i].data();
   double v[3] = {vi[0] - wall_velocity[0], vi[1] - wall_velocity[1], vi[2] - wall_velocity[2]};
@@ -67,7 +70,8 @@ struct SmoothSphereWall {
     }
   }
 
-  // Adds wall forces to candidates [begin, end) of the list; omega is the tumbler's angular velocity.
+  // Adds wall forces to candidates [begin, end) of the list; omega is the tumbler's angular
+  // velocity.
   template <bool kFriction>
   void AddForces(const ContactParams& params, double dt, const Vec3& omega, size_t begin,
                  size_t end, Particles& p, double* max_overlap_ratio) {
@@ -103,8 +107,8 @@ struct PlaneWall {
         continue;
       }
       constexpr double kFixed[3] = {0.0, 0.0, 0.0};
-      ApplyWallContact<kFriction>(params, dt, normal.data(), delta, kFixed, 2.0 * p.radius[i], i,
-                                  p, &zeta[i], max_overlap_ratio);
+      ApplyWallContact<kFriction>(params, dt, normal.data(), delta, kFixed, 2.0 * p.radius[i], i, p,
+                                  &zeta[i], max_overlap_ratio);
     }
   }
 };

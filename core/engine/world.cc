@@ -80,7 +80,8 @@ void World::Rebuild() {
   list_.Build(p_, order, config_.threads);
   if (smooth_) smooth_->SelectCandidates(p_, skin_);
   if (rough_) rough_->Build(p_, theta_, order, config_.threads);
-  // Wall contacts are evaluated by the thread that owns the particle's row: count them in the split.
+  // Wall contacts are evaluated by the thread that owns the particle's row: count them in the
+  // split.
   if (smooth_ || rough_) {
     std::vector<uint32_t> extra(p_.size(), 0);
     if (smooth_) {
@@ -108,7 +109,8 @@ void World::StepImpl() {
                                                      config_.threads);
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
-  if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, config_.threads))) Rebuild();
+  if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, config_.threads)))
+    Rebuild();
   ComputeForces<kFriction, true>();
   ++steps_;
 }
@@ -134,7 +136,8 @@ void World::ComputeForces() {
       const size_t e = std::lower_bound(c.begin(), c.end(), i1) - c.begin();
       rough_->AddForces<kFriction>(wall_params_, dt, omega_, theta_, b, e, p_, max_ratio);
     }
-    for (PlaneWall& plane : planes_) plane.AddForces<kFriction>(wall_params_, dt, i0, i1, p_, max_ratio);
+    for (PlaneWall& plane : planes_)
+      plane.AddForces<kFriction>(wall_params_, dt, i0, i1, p_, max_ratio);
     if (kKick) integrator_.KickRange<kFriction>(p_, i0, i1);
   };
   const double ratio = pairs_.Compute(eval, list_, p_, threads, rows_done);
@@ -156,7 +159,8 @@ double World::GravitationalEnergy() const {
 }
 
 double World::ElasticEnergy() const {
-  // Spring energies 1/2 k_n delta^2 + 1/2 k_s |zeta|^2 of current contacts, from the lists as built.
+  // Spring energies 1/2 k_n delta^2 + 1/2 k_s |zeta|^2 of current contacts, from the lists as
+  // built.
   const double ks = pair_params_.ks_over_kn;
   double e = 0.0;
   // Before the first step there is no list yet; a fresh scene's pairs are then counted as apart.
@@ -165,7 +169,8 @@ double World::ElasticEnergy() const {
       const uint32_t j = list_.j_[s];
       const double delta = p_.radius[i] + p_.radius[j] - (p_.x[i] - p_.x[j]).norm();
       if (delta <= 0.0) continue;
-      const double kn = p_.mass[i] * p_.mass[j] / (p_.mass[i] + p_.mass[j]) * pair_params_.kn_per_meff;
+      const double kn =
+          p_.mass[i] * p_.mass[j] / (p_.mass[i] + p_.mass[j]) * pair_params_.kn_per_meff;
       e += 0.5 * kn * delta * delta;
       if (friction_) e += 0.5 * ks * kn * list_.zeta_[s].squaredNorm();
     }

@@ -1,12 +1,14 @@
-// The engine below RunSimulation: a set of bed particles of one species, optional walls (the rotating
-// smooth sphere or rough wall of the tumbler, fixed planes for tests), and a time step. It owns the
-// three roles of a step and keeps them apart: force compute (pair loop + wall loops, core/engine/force_compute.h
-// and core/engine/walls.h), integration (core/engine/integrator.h), and neighbour bookkeeping (core/engine/neighbor_list.h).
-// Analyzers (kinetic energy, mean fields, guards) only read particles().
+// The engine below RunSimulation: a set of bed particles of one species, optional walls (the
+// rotating smooth sphere or rough wall of the tumbler, fixed planes for tests), and a time step. It
+// owns the three roles of a step and keeps them apart: force compute (pair loop + wall loops,
+// core/engine/force_compute.h and core/engine/walls.h), integration (core/engine/integrator.h), and
+// neighbour bookkeeping (core/engine/neighbor_list.h). Analyzers (kinetic energy, mean fields,
+// guards) only read particles().
 //
-// Usage: configure, AddParticle(...) and set walls, then Step() / Run(n). A World holds no global state,
-// so several can run at once on different threads; each uses `threads` OpenMP threads. A World is
-// copyable (a copy continues the same trajectory; a rough wall's fixed particles are shared).
+// Usage: configure, AddParticle(...) and set walls, then Step() / Run(n). A World holds no global
+// state, so several can run at once on different threads; each uses `threads` OpenMP threads. A
+// World is copyable (a copy continues the same trajectory; a rough wall's fixed particles are
+// shared).
 #pragma once
 
 #include <cstdint>
@@ -27,11 +29,11 @@ namespace dem {
 
 struct WorldConfig {
   Species species;
-  double dt = 2e-6;                       // s
-  Vec3 gravity = Vec3(0.0, 0.0, -9.81);   // m/s^2
-  double skin = 0.0;                      // Verlet skin, m; 0 = 0.2 x the largest diameter
+  double dt = 2e-6;                      // s
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);  // m/s^2
+  double skin = 0.0;                     // Verlet skin, m; 0 = 0.2 x the largest diameter
   int threads = 1;
-  int reorder_every = 10;                 // list builds between sorts of the arrays by cell; 0 = never
+  int reorder_every = 10;  // list builds between sorts of the arrays by cell; 0 = never
 };
 
 class World {
@@ -39,21 +41,20 @@ class World {
   explicit World(const WorldConfig& config);
 
   // Scene construction. Changing the scene after stepping is allowed; lists are rebuilt.
-  size_t AddParticle(const Vec3& x, const Vec3& v, double diameter,
-                     const Vec3& w = Vec3::Zero());
+  size_t AddParticle(const Vec3& x, const Vec3& v, double diameter, const Vec3& w = Vec3::Zero());
   void SetSmoothWall(double radius);
   void SetRoughWall(std::shared_ptr<const RoughWall> wall, double tumbler_radius);
   void AddPlaneWall(const Vec3& point, const Vec3& normal);
-  // Angular velocity of the tumbler (smooth or rough wall) about +x, rad/s; the wall angle integrates
-  // it from now on.
+  // Angular velocity of the tumbler (smooth or rough wall) about +x, rad/s; the wall angle
+  // integrates it from now on.
   void SetTumblerAngularVelocity(double omega) { omega_ = omega; }
   // Sets the wall angle, rad, e.g. to continue a saved state whose rough wall had turned.
   void SetTumblerAngle(double theta) {
     theta_ = theta;
     ready_ = false;
   }
-  // Changes the Verlet skin (0 = default) and the re-sort interval; lists are rebuilt before the next
-  // step, keeping the contact histories and the current forces.
+  // Changes the Verlet skin (0 = default) and the re-sort interval; lists are rebuilt before the
+  // next step, keeping the contact histories and the current forces.
   void SetNeighborParameters(double skin, int reorder_every) {
     config_.skin = skin;
     config_.reorder_every = reorder_every;

@@ -1,13 +1,13 @@
-// A head-on collision of two free particles run through the engine itself (World: the pair kernel of
-// core/engine/contact_law.h and the Velocity Verlet of core/engine/integrator.h at the job's dt), to measure what
-// the discretised contact really does at a given time step. The exact contact rebounds with the
-// species' restitution e after tc; a time step that resolves the contact by only a few steps gives
-// another e, and below about three steps per contact e > 1: every collision then creates energy and
-// the bed heats up while every other guard stays quiet (measured: dt = tc/2 finished with 12x the
-// kinetic energy of a resolved run, no overlap or escape). RunSimulation probes once before the
-// first step and refuses to run when e > 1 at any phase, whatever the submission checks said; the measured e is
-// stored in the result (/summary numerical_restitution), so every job says how well its time step
-// resolves a collision.
+// A head-on collision of two free particles run through the engine itself (World: the pair kernel
+// of core/engine/contact_law.h and the Velocity Verlet of core/engine/integrator.h at the job's
+// dt), to measure what the discretised contact really does at a given time step. The exact contact
+// rebounds with the species' restitution e after tc; a time step that resolves the contact by only
+// a few steps gives another e, and below about three steps per contact e > 1: every collision then
+// creates energy and the bed heats up while every other guard stays quiet (measured: dt = tc/2
+// finished with 12x the kinetic energy of a resolved run, no overlap or escape). RunSimulation
+// probes once before the first step and refuses to run when e > 1 at any phase, whatever the
+// submission checks said; the measured e is stored in the result (/summary numerical_restitution),
+// so every job says how well its time step resolves a collision.
 #pragma once
 
 #include "core/engine/species.h"
@@ -27,7 +27,8 @@ struct ProbedCollision {
 
 // Times at which a signed gap (> 0 apart; `gap()` is read after every step) closes and opens again,
 // interpolated within the step; after the opening `settle_steps` more steps are taken so that the
-// velocities are those after the contact. Both are negative when that did not happen in `max_steps`.
+// velocities are those after the contact. Both are negative when that did not happen in
+// `max_steps`.
 struct ContactTimes {
   double closed_s = -1.0, opened_s = -1.0;
 };

@@ -16,30 +16,34 @@ void LogJobStart(const SimConfig& config, const Scene& scene) {
 }
 
 void LogProbe(const SimConfig& config, const ProbedCollision& probe) {
-  spdlog::info("dem job: a head-on collision at this dt rebounds with e = {:.4f} (largest {:.4f}; "
-               "restitution {}) after {:.4f} tc",
-               probe.restitution, probe.max_restitution, config.restitution,
-               probe.duration_s / config.collision_time);
+  spdlog::info(
+      "dem job: a head-on collision at this dt rebounds with e = {:.4f} (largest {:.4f}; "
+      "restitution {}) after {:.4f} tc",
+      probe.restitution, probe.max_restitution, config.restitution,
+      probe.duration_s / config.collision_time);
 }
 
 void LogJobEnd(const RunOutput& out, int64_t list_builds) {
-  spdlog::info("dem job: done, {} steps, {:.3g} s wall, {:.3g} particle-steps/s (sampling), "
-               "max overlap ratio {:.3g}, {} list builds",
-               out.steps, out.wall_time_s, out.particle_steps_per_second, out.max_overlap_ratio,
-               list_builds);
+  spdlog::info(
+      "dem job: done, {} steps, {:.3g} s wall, {:.3g} particle-steps/s (sampling), "
+      "max overlap ratio {:.3g}, {} list builds",
+      out.steps, out.wall_time_s, out.particle_steps_per_second, out.max_overlap_ratio,
+      list_builds);
   const Observables& ob = out.observables;
-  spdlog::info("dem job: angle of repose {:.3g} deg, surface speed {:.3g} m/s, flowing layer "
-               "{:.3g} m at the centre, recirculation {:.3g} s ({} particles), {} trajectories",
-               ob.angle_of_repose_deg(), ob.surface_speed_m_s(), ob.flowing_layer_thickness_m(),
-               ob.recirculation_time_s(), ob.recirculation.particles, ob.trajectories.size());
+  spdlog::info(
+      "dem job: angle of repose {:.3g} deg, surface speed {:.3g} m/s, flowing layer "
+      "{:.3g} m at the centre, recirculation {:.3g} s ({} particles), {} trajectories",
+      ob.angle_of_repose_deg(), ob.surface_speed_m_s(), ob.flowing_layer_thickness_m(),
+      ob.recirculation_time_s(), ob.recirculation.particles, ob.trajectories.size());
   if (!ob.band_computed) return;
   const BandDeformation& b = ob.band;
-  spdlog::info("dem job: band [{:.4g}, {:.4g}] m, {} particles tagged at t = {:.4g} s, shown at "
-               "t = {:.4g} s after {:.3g} circulations (asked {}, T = {:.3g} s), {} snapshots of "
-               "{:.3g} s, slab |y| <= {:.3g} m",
-               b.x_min_m, b.x_max_m, b.tagged_particles, b.tag_time_s, b.time_s, b.circulations,
-               b.circulations_requested, b.circulation_time_s, b.snapshots, b.interval_s,
-               b.slab_half_width_m);
+  spdlog::info(
+      "dem job: band [{:.4g}, {:.4g}] m, {} particles tagged at t = {:.4g} s, shown at "
+      "t = {:.4g} s after {:.3g} circulations (asked {}, T = {:.3g} s), {} snapshots of "
+      "{:.3g} s, slab |y| <= {:.3g} m",
+      b.x_min_m, b.x_max_m, b.tagged_particles, b.tag_time_s, b.time_s, b.circulations,
+      b.circulations_requested, b.circulation_time_s, b.snapshots, b.interval_s,
+      b.slab_half_width_m);
 }
 
 }  // namespace dem

@@ -6,7 +6,8 @@
 //      to fall through the placement region) or settle_time is reached.
 //   3. Rotate warmup_revolutions, then 4. sample_revolutions while the analyzers accumulate
 //      (core/run/sampling.h); 5. gather what the result file stores.
-// Every kGuardInterval steps: stability guards, the stop request, progress (core/run/step_driver.h).
+// Every kGuardInterval steps: stability guards, the stop request, progress
+// (core/run/step_driver.h).
 #include "core/run/run_simulation.h"
 
 #include <algorithm>
@@ -27,9 +28,9 @@
 namespace dem {
 namespace {
 
-// Settled: mean KE per particle < kRestFraction m g d, i.e. rms speed below sqrt(2e-3 g d) (9 mm/s for
-// d = 4 mm), a few percent of the wall speed omega R (0.11 m/s at 15 rpm): what creeps on below that
-// is erased by the first fraction of a revolution anyway.
+// Settled: mean KE per particle < kRestFraction m g d, i.e. rms speed below sqrt(2e-3 g d) (9 mm/s
+// for d = 4 mm), a few percent of the wall speed omega R (0.11 m/s at 15 rpm): what creeps on below
+// that is erased by the first fraction of a revolution anyway.
 constexpr double kRestFraction = 1e-3;
 constexpr int64_t kParticlesPerThread = 2000;
 
@@ -49,8 +50,9 @@ Status CheckConfig(const SimConfig& c) {
   const OutputConfig& o = c.outputs;
   if (o.band && (!(o.band_x_min < o.band_x_max) || o.band_circulations < 1 ||
                  !(o.band_slab_half_width >= 0.0)))
-    return InvalidArgument("band needs band_x_min < band_x_max, band_circulations >= 1 and "
-                           "band_slab_half_width >= 0");
+    return InvalidArgument(
+        "band needs band_x_min < band_x_max, band_circulations >= 1 and "
+        "band_slab_half_width >= 0");
   return Status::Ok();
 }
 
@@ -99,7 +101,10 @@ void CopyFinalParticles(const Particles& p, RunOutput* out) {
 class JobRun {
  public:
   JobRun(const SimConfig& config, RunObserver* observer, Scene scene)
-      : config_(config), observer_(observer), scene_(std::move(scene)), world_(*scene_.world),
+      : config_(config),
+        observer_(observer),
+        scene_(std::move(scene)),
+        world_(*scene_.world),
         guard_(LimitsOf(config, scene_)) {
     const double period = 2.0 * kPi / config.omega();
     settle_steps_ = std::max<int64_t>(1, std::llround(config.settle_time / config.dt()));

@@ -6,10 +6,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/status.h"
 #include "core/analysis/mean_fields.h"
 #include "core/analysis/observables.h"
 #include "core/scene/sim_config.h"
-#include "common/status.h"
 
 namespace dem {
 
@@ -18,13 +18,13 @@ enum class RunPhase { kSettling = 1, kWarmup = 2, kSampling = 3 };
 struct RunProgress {
   RunPhase phase = RunPhase::kSettling;
   int64_t step = 0;
-  int64_t total_steps = 0;          // estimate; settling counted at its upper bound
+  int64_t total_steps = 0;  // estimate; settling counted at its upper bound
   double simulated_time_s = 0.0;
   double wall_time_s = 0.0;
   double particle_steps_per_second = 0.0;  // over the last reporting interval
   double kinetic_energy_j = 0.0;
-  double max_overlap_ratio = 0.0;   // since the last report
-  double revolutions = 0.0;         // since rotation started
+  double max_overlap_ratio = 0.0;  // since the last report
+  double revolutions = 0.0;        // since rotation started
 };
 
 // Implemented by the caller; called on the simulating thread.
@@ -55,12 +55,12 @@ struct RunOutput {
   double numerical_restitution = 0.0;      // mean over the contact phases
   double numerical_restitution_max = 0.0;  // largest over them (the guard refuses >= 1)
   double numerical_collision_time_s = 0.0;
-  double settle_time_s = 0.0;              // simulated time spent settling
+  double settle_time_s = 0.0;  // simulated time spent settling
   int threads = 1;
   // Derived constants actually used (logged and stored for provenance)
   double dt = 0.0;
-  double kn_nominal = 0.0;       // k_n of a pair of two nominal particles, N/m
-  double gamma_n = 0.0;          // -ln(e)/tc, 1/s
+  double kn_nominal = 0.0;  // k_n of a pair of two nominal particles, N/m
+  double gamma_n = 0.0;     // -ln(e)/tc, 1/s
   // /particles at the end of the run (empty unless outputs.final_particles); flat N x 3, m and m/s
   std::vector<double> position, velocity, angular_velocity;
   std::vector<double> diameter;

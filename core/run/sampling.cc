@@ -58,8 +58,7 @@ void SamplingAnalyzers::OnStep(const World& world) {
   if (band_) band_->Observe(world.particles(), world.time());
 }
 
-void SamplingAnalyzers::OnCheck(const World& world, double kinetic_energy,
-                                RunObserver* observer) {
+void SamplingAnalyzers::OnCheck(const World& world, double kinetic_energy, RunObserver* observer) {
   ke_sum_ += kinetic_energy;
   ++ke_count_;
   if (near_wall_ && check_index_++ % near_wall_every_ == 0) near_wall_->Capture(world.particles());

@@ -9,7 +9,8 @@ namespace {
 Status Fail(const std::string& cause, int64_t step, double time, double dt_fraction) {
   std::ostringstream m;
   m << "unstable run: " << cause << " at step " << step << " (t = " << time
-    << " s); the time step is probably too coarse for the contact stiffness: raise dt_fraction (now "
+    << " s); the time step is probably too coarse for the contact stiffness: raise dt_fraction "
+       "(now "
     << dt_fraction << ", the paper uses 50)";
   return Aborted(m.str());
 }
@@ -26,14 +27,16 @@ Status StabilityGuard::CheckResolution(int64_t step, double time) const {
 }
 
 Status StabilityGuard::CheckCollision(const ProbedCollision& probe, int64_t step,
-                                     double time) const {
+                                      double time) const {
   if (std::isfinite(probe.max_restitution) && probe.max_restitution < 1.0) return Status::Ok();
   std::ostringstream c;
   if (!std::isfinite(probe.max_restitution)) {
     c << "a head-on collision integrated at this time step never parted";
   } else {
-    c << "energy-creating contacts: a head-on collision integrated at this time step rebounds with e up to "
-      << probe.max_restitution << " (mean " << probe.restitution << "; the material's restitution is " << limits_.restitution
+    c << "energy-creating contacts: a head-on collision integrated at this time step rebounds with "
+         "e up to "
+      << probe.max_restitution << " (mean " << probe.restitution
+      << "; the material's restitution is " << limits_.restitution
       << "), so every collision adds energy";
   }
   return Fail(c.str(), step, time, limits_.dt_fraction);

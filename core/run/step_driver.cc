@@ -51,10 +51,10 @@ void StepDriver::Report(bool force) {
   pr.total_steps = total_steps_;
   pr.simulated_time_s = world_->time();
   pr.wall_time_s = Seconds(start_, now);
-  pr.particle_steps_per_second =
-      since > 0.0 ? static_cast<double>(world_->particles().size()) *
-                        static_cast<double>(pr.step - last_report_step_) / since
-                  : 0.0;
+  pr.particle_steps_per_second = since > 0.0
+                                     ? static_cast<double>(world_->particles().size()) *
+                                           static_cast<double>(pr.step - last_report_step_) / since
+                                     : 0.0;
   pr.kinetic_energy_j = kinetic_energy_;
   pr.max_overlap_ratio = interval_overlap_;
   pr.revolutions = phase_ == RunPhase::kSettling

@@ -27,8 +27,12 @@ class StepDriver {
  public:
   StepDriver(const SimConfig& config, RunObserver* observer, World* world,
              const StabilityGuard* guard)
-      : config_(config), observer_(observer), world_(world), guard_(guard),
-        start_(Clock::now()), last_report_(start_) {}
+      : config_(config),
+        observer_(observer),
+        world_(world),
+        guard_(guard),
+        start_(Clock::now()),
+        last_report_(start_) {}
 
   // Runs up to `max_steps` steps of `phase`, calling `each_step()` after every step and
   // `each_check(kinetic_energy)` after every guard check; stops early when `done(kinetic_energy)`

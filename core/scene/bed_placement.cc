@@ -32,7 +32,8 @@ Status PlaceOnLattice(const SimConfig& c, double d_max, double margin, BedPlacem
           if (x.norm() <= reach) nodes.push_back(x);
         }
   if (nodes.size() < count) {
-    return InvalidArgument("fill: " + std::to_string(count) + " particles do not fit in the tumbler");
+    return InvalidArgument("fill: " + std::to_string(count) +
+                           " particles do not fit in the tumbler");
   }
   // Lowest first; ties broken by y then x so that the order is fixed.
   std::sort(nodes.begin(), nodes.end(), [](const Vec3& p, const Vec3& q) {
@@ -108,7 +109,8 @@ StatusOr<BedPlacement> PlaceBed(const SimConfig& c, int64_t count) {
       for (int iz = std::max(cz - 1, 0); free && iz <= std::min(cz + 1, g - 1); ++iz)
         for (int iy = std::max(cy - 1, 0); free && iy <= std::min(cy + 1, g - 1); ++iy)
           for (int ix = std::max(cx - 1, 0); free && ix <= std::min(cx + 1, g - 1); ++ix)
-            for (int32_t q = head[(static_cast<size_t>(iz) * g + iy) * g + ix]; q >= 0; q = next[q]) {
+            for (int32_t q = head[(static_cast<size_t>(iz) * g + iy) * g + ix]; q >= 0;
+                 q = next[q]) {
               const double touch = rk + 0.5 * out.diameter[q];
               if ((out.position[q] - x).squaredNorm() < touch * touch) {
                 free = false;

@@ -1,4 +1,5 @@
-// Initial state of a job (SPEC "Protocol"): N = BedParticleCount(config) spheres, diameters uniform in
+// Initial state of a job (SPEC "Protocol"): N = BedParticleCount(config) spheres, diameters uniform
+// in
 // [(1-p) d, (1+p) d], placed at random without overlap, at rest, in the lower part of the tumbler,
 // from where they settle under gravity.
 #pragma once
@@ -7,9 +8,9 @@
 #include <random>
 #include <vector>
 
+#include "common/status.h"
 #include "core/engine/particles.h"
 #include "core/scene/sim_config.h"
-#include "common/status.h"
 
 namespace dem {
 
@@ -27,11 +28,11 @@ struct BedPlacement {
   bool lattice = false;        // true if random placement could not fit them and a lattice was used
 };
 
-// Random sequential addition in the spherical cap (inside R - r_i) whose volume holds the solid volume
-// at a loose packing of 0.3, overlap checks on a cell grid (O(1) per try, so 500k particles take
-// about a second). If the cap cannot take them (fills above ~0.5), it grows up to the whole sphere,
-// and failing that the particles go on a face-centred cubic lattice from the bottom up. Deterministic for
-// a seed. Errors: InvalidArgument when even the lattice cannot hold N particles.
+// Random sequential addition in the spherical cap (inside R - r_i) whose volume holds the solid
+// volume at a loose packing of 0.3, overlap checks on a cell grid (O(1) per try, so 500k particles
+// take about a second). If the cap cannot take them (fills above ~0.5), it grows up to the whole
+// sphere, and failing that the particles go on a face-centred cubic lattice from the bottom up.
+// Deterministic for a seed. Errors: InvalidArgument when even the lattice cannot hold N particles.
 StatusOr<BedPlacement> PlaceBed(const SimConfig& config, int64_t count);
 
 }  // namespace dem

@@ -23,14 +23,11 @@ double FloorTwoDigits(double x) {
 
 NumericalSetting PresetSetting(FidelityPreset preset) {
   switch (preset) {
-    case FidelityPreset::kReference:
-      return {1e-4, 50.0};
+    case FidelityPreset::kReference: return {1e-4, 50.0};
     // From bench/fidelity_sweep.py (bench/RESULTS.md, "Run time against error"): at equal cost, a
     // coarser step at the same stiffness moved the observables less than softer contacts.
-    case FidelityPreset::kBalanced:
-      return {1e-4, 10.0};
-    case FidelityPreset::kFast:
-      return {5e-4, 10.0};
+    case FidelityPreset::kBalanced: return {1e-4, 10.0};
+    case FidelityPreset::kFast: return {5e-4, 10.0};
   }
   return {};
 }
@@ -43,12 +40,9 @@ NumericalSetting PresetSetting(FidelityPreset preset, const SimConfig& scene) {
 
 const char* PresetName(FidelityPreset preset) {
   switch (preset) {
-    case FidelityPreset::kReference:
-      return "reference";
-    case FidelityPreset::kBalanced:
-      return "balanced";
-    case FidelityPreset::kFast:
-      return "fast";
+    case FidelityPreset::kReference: return "reference";
+    case FidelityPreset::kBalanced: return "balanced";
+    case FidelityPreset::kFast: return "fast";
   }
   return "?";
 }
@@ -77,10 +71,11 @@ Status CheckFidelity(const SimConfig& c) {
     const double overlap = MaxImpactSpeed(c) * c.collision_time / (kPi * d_min);
     return InvalidArgument(
         "collision_time = " + Fmt(c.collision_time) + " s is too soft for d = " + Fmt(c.d) +
-        " m: an impact at " + Fmt(MaxImpactSpeed(c)) + " m/s (a fall across the tumbler plus the "
-        "wall speed) would overlap " + Fmt(overlap) + " diameters, above the " +
-        Fmt(kMaxPeakOverlap) + " allowed; nearest stable setting: collision_time = " +
-        Fmt(FloorTwoDigits(tc_max)) + " s");
+        " m: an impact at " + Fmt(MaxImpactSpeed(c)) +
+        " m/s (a fall across the tumbler plus the "
+        "wall speed) would overlap " +
+        Fmt(overlap) + " diameters, above the " + Fmt(kMaxPeakOverlap) +
+        " allowed; nearest stable setting: collision_time = " + Fmt(FloorTwoDigits(tc_max)) + " s");
   }
   return Status::Ok();
 }

@@ -1,34 +1,40 @@
-// Rough wall of SPEC "Walls": generation of the monolayer (its binning is core/engine/rough_wall.cc).
+// Rough wall of SPEC "Walls": generation of the monolayer (its binning is
+// core/engine/rough_wall.cc).
 //
-// Generation (GenerateRoughWallCentres) is single-threaded and deterministic for a seed. It works on
-// the unit sphere with d = dw / rc (1 + 1e-9), the chord that stands for dw, and alpha = 2 asin(d / 2),
-// the polar-angle step at which two points are d apart whatever their azimuths.
+// Generation (GenerateRoughWallCentres) is single-threaded and deterministic for a seed. It works
+// on the unit sphere with d = dw / rc (1 + 1e-9), the chord that stands for dw, and alpha = 2
+// asin(d / 2), the polar-angle step at which two points are d apart whatever their azimuths.
 //
 //  1. Banded hexagonal construction (all sizes). Polar angle theta runs from the north pole south:
-//     - a polar cap: a planar hexagonal patch mapped by the azimuthal equidistant projection, spaced so
-//       that the projection's tangential shrinkage sin(t) / t cannot bring two points closer than d;
+//     - a polar cap: a planar hexagonal patch mapped by the azimuthal equidistant projection,
+//     spaced so
+//       that the projection's tangential shrinkage sin(t) / t cannot bring two points closer than
+//       d;
 //     - bands of rings: all rings of a band hold the same count k and are offset from their
-//       neighbours by half a spacing, which is locally a hexagonal lattice; each next ring sits at the
-//       exact polar angle where its nearest neighbours in the previous ring are d away. k is the
-//       largest count every ring of the band allows, and the band length is the one that maximises
-//       the band's density; a new band (a new count, arbitrary relative azimuths) starts alpha after
-//       the last ring, as a seam with a meridian gap;
+//       neighbours by half a spacing, which is locally a hexagonal lattice; each next ring sits at
+//       the exact polar angle where its nearest neighbours in the previous ring are d away. k is
+//       the largest count every ring of the band allows, and the band length is the one that
+//       maximises the band's density; a new band (a new count, arbitrary relative azimuths) starts
+//       alpha after the last ring, as a seam with a meridian gap;
 //     - a south cap filling what is left.
-//     The cap size is chosen by counting all plans over a range of cap radii. Every distance is built
-//     to be >= d exactly, so the exact check below normally removes nothing. The result is 91% (6 mm)
-//     to 98% (0.25 mm) of the hexagonal count at R = 7 cm, in O(N) (about 1 s for 1.1 million).
-//     The loss is in the seams and in the rings that a band's k leaves loose, which weigh more for
-//     big dw / rc. Hence:
-//  2. For small walls that stay below kRelaxGoal, also a relaxed Fibonacci wall: N = ceil(kRelaxGoal
+//     The cap size is chosen by counting all plans over a range of cap radii. Every distance is
+//     built to be >= d exactly, so the exact check below normally removes nothing. The result is
+//     91% (6 mm) to 98% (0.25 mm) of the hexagonal count at R = 7 cm, in O(N) (about 1 s for 1.1
+//     million). The loss is in the seams and in the rings that a band's k leaves loose, which weigh
+//     more for big dw / rc. Hence:
+//  2. For small walls that stay below kRelaxGoal, also a relaxed Fibonacci wall: N =
+//  ceil(kRelaxGoal
 //     hex) golden-angle points, then Gauss-Seidel constraint projection (each pair closer than
 //     dw (1 + kRelaxMargin) is pushed apart towards that distance, over-relaxed, in place) with a
-//     projection back onto the sphere after every sweep. Pairs come from a Verlet list (radius + skin),
-//     rebuilt once any point has moved more than skin / 2, so no close pair is ever missed. It does not
-//     scale (the Fibonacci lattice needs shear on its own length scale to become hexagonal, so sweeps
-//     grow with N), hence only for small walls, and the larger of the two valid walls is kept.
+//     projection back onto the sphere after every sweep. Pairs come from a Verlet list (radius +
+//     skin), rebuilt once any point has moved more than skin / 2, so no close pair is ever missed.
+//     It does not scale (the Fibonacci lattice needs shear on its own length scale to become
+//     hexagonal, so sweeps grow with N), hence only for small walls, and the larger of the two
+//     valid walls is kept.
 //  3. Exact check of the final set: a fresh grid search over all pairs closer than
-//     dw (1 + kAcceptMargin); one point of each such pair is removed (greedy, fixed order). Removing
-//     only increases distances, so the no-overlap guarantee holds whatever happened before.
+//     dw (1 + kAcceptMargin); one point of each such pair is removed (greedy, fixed order).
+//     Removing only increases distances, so the no-overlap guarantee holds whatever happened
+//     before.
 // The seed turns the whole wall by a uniform random rotation (and the Fibonacci lattice alike).
 #include "core/scene/rough_wall_generator.h"
 
@@ -49,11 +55,11 @@ namespace {
 using Vec3 = Eigen::Vector3d;
 constexpr double kPi = std::numbers::pi;
 
-// The construction targets chord d = dw / rc (1 + kBuildMargin): distances are then >= dw by a margin
-// far above rounding, while the wall particles still "just touch".
+// The construction targets chord d = dw / rc (1 + kBuildMargin): distances are then >= dw by a
+// margin far above rounding, while the wall particles still "just touch".
 constexpr double kBuildMargin = 1e-9;
-// Accepted minimum distance dw (1 + kAcceptMargin): a few ulps of headroom so that any consumer that
-// computes |a - b| >= dw or |a - b|^2 >= dw^2 in double agrees with the check.
+// Accepted minimum distance dw (1 + kAcceptMargin): a few ulps of headroom so that any consumer
+// that computes |a - b| >= dw or |a - b|^2 >= dw^2 in double agrees with the check.
 constexpr double kAcceptMargin = 1e-12;
 // Cap radii (polar angle, rad) tried by the banded construction.
 constexpr double kCapStep = 0.025, kCapMax = 0.8;
@@ -61,19 +67,20 @@ constexpr double kCapStep = 0.025, kCapMax = 0.8;
 // kRelaxMaxHex (dw >= 2.7 mm at R = 7 cm; in practice 3.5 mm and up, where banded < 93%).
 constexpr double kRelaxGoal = 0.93;
 constexpr double kRelaxMaxHex = 10000;
-constexpr double kRelaxMargin = 1e-3;  // pairs are pushed to dw (1 + margin): not marginal at the end
+// Pairs are pushed to dw (1 + kRelaxMargin), so that none is marginal at the end.
+constexpr double kRelaxMargin = 1e-3;
 constexpr double kRelaxSkin = 0.1;     // Verlet skin, units of dw
 constexpr double kRelaxOmega = 1.5;    // over-relaxation: ~3x fewer sweeps than 1; 1.9 diverges
 constexpr int kRelaxMaxSweeps = 8000;  // converges in ~2,000 at dw = 4 and 6 mm
 
 double Sq(double x) { return x * x; }
 
-// Points sorted by the cell of a uniform 3D grid; only the sorted keys are stored, so memory is O(N)
-// however many (mostly empty) cells the cube around the thin shell has.
+// Points sorted by the cell of a uniform 3D grid; only the sorted keys are stored, so memory is
+// O(N) however many (mostly empty) cells the cube around the thin shell has.
 class SortedCells {
  public:
-  // Sorts `p` in place by cell. Cells have edge >= `cell_min` and cover [-extent, extent]^3 with one
-  // empty layer of padding on every side, so neighbour keys never wrap onto occupied cells.
+  // Sorts `p` in place by cell. Cells have edge >= `cell_min` and cover [-extent, extent]^3 with
+  // one empty layer of padding on every side, so neighbour keys never wrap onto occupied cells.
   void Build(std::vector<Vec3>& p, double extent, double cell_min) {
     const double span = 2.0 * extent;
     const uint64_t inner = std::max<uint64_t>(1, static_cast<uint64_t>(span / cell_min));
@@ -102,9 +109,9 @@ class SortedCells {
     p.swap(sorted);
   }
 
-  // Calls f(i, j), i < j in sorted order, for every pair closer than `radius` (<= the cell edge), in a
-  // fixed order. Only the 13 "forward" neighbour cells are visited: with keys ordered x, y, z (z
-  // fastest) they are the rest of the own column (key + 1) and four column ranges of three keys,
+  // Calls f(i, j), i < j in sorted order, for every pair closer than `radius` (<= the cell edge),
+  // in a fixed order. Only the 13 "forward" neighbour cells are visited: with keys ordered x, y, z
+  // (z fastest) they are the rest of the own column (key + 1) and four column ranges of three keys,
   // key + off .. key + off + 2, whose starts grow with the key, so each range is found by a pointer
   // that only moves forward: the whole search is linear after the sort.
   template <class F>
@@ -178,10 +185,9 @@ double Uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11)
 Eigen::Matrix3d RandomRotation(uint64_t seed) {
   std::mt19937_64 rng(seed);
   const double u1 = Uniform01(rng), u2 = Uniform01(rng), u3 = Uniform01(rng);
-  const Eigen::Quaterniond q(std::sqrt(u1) * std::cos(2.0 * kPi * u3),
-                             std::sqrt(1.0 - u1) * std::sin(2.0 * kPi * u2),
-                             std::sqrt(1.0 - u1) * std::cos(2.0 * kPi * u2),
-                             std::sqrt(u1) * std::sin(2.0 * kPi * u3));
+  const Eigen::Quaterniond q(
+      std::sqrt(u1) * std::cos(2.0 * kPi * u3), std::sqrt(1.0 - u1) * std::sin(2.0 * kPi * u2),
+      std::sqrt(1.0 - u1) * std::cos(2.0 * kPi * u2), std::sqrt(u1) * std::sin(2.0 * kPi * u3));
   return q.normalized().toRotationMatrix();
 }
 
@@ -191,7 +197,8 @@ void PlaceOnSphere(std::vector<Vec3>& p, const Eigen::Matrix3d& rot, double rc) 
   for (Vec3& q : p) q = rc * (rot * q).normalized();
 }
 
-// ---- Exact check ---------------------------------------------------------------------------------
+// ---- Exact check
+// ---------------------------------------------------------------------------------
 
 // Removes one point of every pair closer than dw (1 + kAcceptMargin), greedily in pair order.
 // Sorts `p` by cell. Returns the number removed.
@@ -217,7 +224,8 @@ size_t RemoveOverlaps(std::vector<Vec3>& p, double rc, double dw) {
   return count;
 }
 
-// ---- Banded construction (unit sphere) -----------------------------------------------------------
+// ---- Banded construction (unit sphere)
+// -----------------------------------------------------------
 
 // Largest number of equally spaced points on the ring at polar angle theta with chord >= d.
 int64_t MaxRingCount(double theta, double d) {
@@ -229,8 +237,8 @@ int64_t MaxRingCount(double theta, double d) {
 // Polar angle of the next ring after the one at theta1, both with k points and offset by half a
 // spacing: the smallest theta2 > theta1 whose nearest pair (azimuth difference pi / k) is d apart.
 // cos(gamma) = cos t1 cos t2 + c sin t1 sin t2 = A cos(t2 - beta), c = cos(pi / k), solved for
-// cos(gamma) = 1 - d^2 / 2. Never closer than alpha / 2, which keeps rings two apart (same azimuths)
-// alpha apart.
+// cos(gamma) = 1 - d^2 / 2. Never closer than alpha / 2, which keeps rings two apart (same
+// azimuths) alpha apart.
 double NextRingTheta(double theta1, int64_t k, double d, double alpha) {
   const double c = k > 1 ? std::cos(kPi / static_cast<double>(k)) : -1.0;
   const double a = std::hypot(std::cos(theta1), c * std::sin(theta1));
@@ -271,7 +279,8 @@ std::vector<Ring> PlanBand(double theta_first, double theta_limit, double d, dou
     if (density > best_density) {
       best_density = density;
       best.clear();
-      for (size_t r = 0; r < m; ++r) best.push_back({thetas[r], k, 0.5 * static_cast<double>(r % 2)});
+      for (size_t r = 0; r < m; ++r)
+        best.push_back({thetas[r], k, 0.5 * static_cast<double>(r % 2)});
     } else if (density < 0.98 * best_density) {
       break;  // well past the optimum: longer bands only get looser
     }
@@ -280,9 +289,9 @@ std::vector<Ring> PlanBand(double theta_first, double theta_limit, double d, dou
 }
 
 // Hexagonal patch of polar-angle radius `cap` around the north pole, by the azimuthal equidistant
-// projection (polar angle = planar radius). It keeps radial distances and shrinks tangential ones by
-// sin(t) / t >= sin(cap) / cap, so a lattice spacing of alpha cap / sin(cap) keeps every pair at least
-// alpha apart along the sphere, hence d apart.
+// projection (polar angle = planar radius). It keeps radial distances and shrinks tangential ones
+// by sin(t) / t >= sin(cap) / cap, so a lattice spacing of alpha cap / sin(cap) keeps every pair at
+// least alpha apart along the sphere, hence d apart.
 std::vector<Vec3> PolarCap(double cap, double alpha) {
   std::vector<Vec3> p;
   if (cap < 0.0) return p;
@@ -361,7 +370,8 @@ std::vector<Vec3> BandedWall(double rc, double dw, uint64_t seed) {
   return p;
 }
 
-// ---- Relaxed Fibonacci wall (small walls) --------------------------------------------------------
+// ---- Relaxed Fibonacci wall (small walls)
+// --------------------------------------------------------
 
 std::vector<Vec3> RelaxedFibonacciWall(size_t n, double rc, double dw, uint64_t seed) {
   // Golden-angle lattice on the unit sphere.

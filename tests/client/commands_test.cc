@@ -2,8 +2,8 @@
 // verification.
 #include "client/commands.h"
 
-#include <gtest/gtest.h>
 #include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
@@ -52,7 +52,8 @@ class FakeService final : public dem::v1::DemService::Service {
       return {grpc::StatusCode::INVALID_ARGUMENT, "fill = 0.9 is outside (0, 0.7]"};
     }
     if (request->spec().d() < 0.001) {
-      return {grpc::StatusCode::RESOURCE_EXHAUSTED, "particle count 2000000 is above the limit 500000"};
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+              "particle count 2000000 is above the limit 500000"};
     }
     response->mutable_job()->set_id("j-ok");
     return grpc::Status::OK;
@@ -97,7 +98,8 @@ class FakeService final : public dem::v1::DemService::Service {
 
   grpc::Status CancelJob(grpc::ServerContext*, const dem::v1::CancelJobRequest* request,
                          dem::v1::Job* job) override {
-    if (request->id() == "j-done") return {grpc::StatusCode::FAILED_PRECONDITION, "job j-done has already ended"};
+    if (request->id() == "j-done")
+      return {grpc::StatusCode::FAILED_PRECONDITION, "job j-done has already ended"};
     job->set_id(request->id());
     job->set_state(request->id() == "j-queued" ? dem::v1::JOB_STATE_CANCELLED
                                                : dem::v1::JOB_STATE_RUNNING);
@@ -123,8 +125,10 @@ class FakeService final : public dem::v1::DemService::Service {
       writer->Write(frame);
       writer->Write(ProgressEvent(4, 100));
       if (id == "j-ok") writer->Write(StateEvent(5, dem::v1::JOB_STATE_SUCCEEDED));
-      if (id == "j-fail") writer->Write(StateEvent(5, dem::v1::JOB_STATE_FAILED, "overlap guard tripped"));
-      if (id == "j-cancel") writer->Write(StateEvent(5, dem::v1::JOB_STATE_CANCELLED, "cancelled by user"));
+      if (id == "j-fail")
+        writer->Write(StateEvent(5, dem::v1::JOB_STATE_FAILED, "overlap guard tripped"));
+      if (id == "j-cancel")
+        writer->Write(StateEvent(5, dem::v1::JOB_STATE_CANCELLED, "cancelled by user"));
       return grpc::Status::OK;
     }
     if (id == "j-flaky") {
@@ -148,7 +152,8 @@ class FakeService final : public dem::v1::DemService::Service {
     }
     if (id == "j-rerun") {
       if (call == 0) {
-        for (uint64_t seq = 1; seq <= 6; ++seq) writer->Write(ProgressEvent(seq, 10 * static_cast<int64_t>(seq)));
+        for (uint64_t seq = 1; seq <= 6; ++seq)
+          writer->Write(ProgressEvent(seq, 10 * static_cast<int64_t>(seq)));
         return {grpc::StatusCode::UNAVAILABLE, "connection reset"};
       }
       // The new attempt numbers its events from 1 again.
@@ -182,14 +187,16 @@ class FakeService final : public dem::v1::DemService::Service {
       fetch_offsets.push_back(request->offset());
     }
     const std::string& id = request->id();
-    if (id == "j-running") return {grpc::StatusCode::FAILED_PRECONDITION, "job j-running is running, not succeeded"};
+    if (id == "j-running")
+      return {grpc::StatusCode::FAILED_PRECONDITION, "job j-running is running, not succeeded"};
     if (id == "j-missing") return {grpc::StatusCode::NOT_FOUND, "no job j-missing"};
     std::string sha = Sha256::Hex(result);
     int64_t size = static_cast<int64_t>(result.size());
     if (id == "j-badsha") sha[0] = sha[0] == '0' ? '1' : '0';
     if (id == "j-short") size += 10;
     const size_t kChunk = 1 << 20;
-    for (size_t offset = static_cast<size_t>(request->offset()); offset < result.size(); offset += kChunk) {
+    for (size_t offset = static_cast<size_t>(request->offset()); offset < result.size();
+         offset += kChunk) {
       if (id == "j-flaky" && call == 0 && offset >= kChunk) {
         return {grpc::StatusCode::UNAVAILABLE, "connection reset"};
       }
@@ -234,7 +241,8 @@ class CommandsTest : public ::testing::Test {
   // Files in the download directory (to check that no temporary file is left behind).
   std::vector<std::string> DirEntries() const {
     std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir_)) names.push_back(e.path().filename().string());
+    for (const auto& e : fs::directory_iterator(dir_))
+      names.push_back(e.path().filename().string());
     return names;
   }
 
@@ -327,7 +335,8 @@ TEST_F(CommandsTest, CancelStatesAndEndedJob) {
   EXPECT_EQ(RunCancel(*ctx_, "j-running"), kExitOk);
   EXPECT_EQ(out_.str(), "j-queued cancelled\nj-running cancelling\n");
   EXPECT_EQ(RunCancel(*ctx_, "j-done"), kExitPrecondition);
-  EXPECT_EQ(err_.str(), "demctl: cancel j-done: failed precondition: job j-done has already ended\n");
+  EXPECT_EQ(err_.str(),
+            "demctl: cancel j-done: failed precondition: job j-done has already ended\n");
 }
 
 TEST_F(CommandsTest, WatchSucceededPipeOutput) {
@@ -386,8 +395,10 @@ TEST_F(CommandsTest, WatchResumesAfterUnavailableFromLastSeqPlusOne) {
   ASSERT_EQ(service_.watch_from_seqs.size(), 2u);
   EXPECT_EQ(service_.watch_from_seqs[0], 0u);
   EXPECT_EQ(service_.watch_from_seqs[1], 4u);
-  EXPECT_NE(err_.str().find("stream broken (server shutting down), reconnecting from seq 4 (attempt 1 of 5)"),
-            std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find(
+                "stream broken (server shutting down), reconnecting from seq 4 (attempt 1 of 5)"),
+            std::string::npos)
+      << err_.str();
   EXPECT_NE(out_.str().find("state    succeeded"), std::string::npos);
 }
 
@@ -402,22 +413,27 @@ TEST_F(CommandsTest, WatchGivesUpAfterMaxReconnects) {
   EXPECT_EQ(service_.watch_calls, 3);
   EXPECT_EQ(service_.watch_from_seqs[0], 7u);
   EXPECT_EQ(service_.watch_from_seqs[1], 2u);
-  EXPECT_NE(err_.str().find("demctl: watch j-down: gave up after 2 reconnects in a row: cannot reach server"),
-            std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find(
+                "demctl: watch j-down: gave up after 2 reconnects in a row: cannot reach server"),
+            std::string::npos)
+      << err_.str();
 }
 
 TEST_F(CommandsTest, WatchFollowsAJobRestartedByTheServerFromSeqZero) {
   EXPECT_EQ(RunWatch(*ctx_, "j-rerun"), kExitOk) << err_.str();
   EXPECT_EQ(service_.watch_from_seqs, (std::vector<uint64_t>{0, 0}));
-  EXPECT_NE(out_.str().find("state    restarted by the server (attempt 2)\n"), std::string::npos) << out_.str();
+  EXPECT_NE(out_.str().find("state    restarted by the server (attempt 2)\n"), std::string::npos)
+      << out_.str();
   EXPECT_NE(out_.str().find("state    succeeded"), std::string::npos) << out_.str();
 }
 
 TEST_F(CommandsTest, WatchServerNotComingBack) {
   EXPECT_EQ(RunWatch(*ctx_, "j-vanish"), kExitUnavailable);
   EXPECT_EQ(service_.watch_calls, 1);
-  EXPECT_NE(err_.str().find("demctl: watch j-vanish: server at 127.0.0.1:50051 did not come back within 2 s"),
-            std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find(
+                "demctl: watch j-vanish: server at 127.0.0.1:50051 did not come back within 2 s"),
+            std::string::npos)
+      << err_.str();
 }
 
 TEST_F(CommandsTest, WatchStreamEndingWithoutTerminalAsksGetJob) {
@@ -432,8 +448,10 @@ TEST_F(CommandsTest, FetchVerifiesAndRenames) {
   const std::string got((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(got, service_.result);
   EXPECT_EQ(DirEntries(), std::vector<std::string>{"result.h5"});
-  EXPECT_NE(out_.str().find("2500004 bytes, sha256 " + Sha256::Hex(service_.result) + " (verified)"),
-            std::string::npos) << out_.str();
+  EXPECT_NE(
+      out_.str().find("2500004 bytes, sha256 " + Sha256::Hex(service_.result) + " (verified)"),
+      std::string::npos)
+      << out_.str();
   // Permissions of a plain file, not mkstemp's 0600.
   EXPECT_NE(fs::status(target).permissions() & fs::perms::owner_read, fs::perms::none);
   EXPECT_NE(fs::status(target).permissions() & (fs::perms::group_read | fs::perms::others_read),
@@ -456,16 +474,20 @@ TEST_F(CommandsTest, FetchSizeMismatchAndGapFail) {
   const std::string target = (dir_ / "r.h5").string();
   EXPECT_EQ(RunFetch(*ctx_, {"j-short", target}), kExitJobFailed);
   EXPECT_NE(err_.str().find("size mismatch: received 2500004 bytes, the server announced 2500014"),
-            std::string::npos) << err_.str();
+            std::string::npos)
+      << err_.str();
   EXPECT_EQ(RunFetch(*ctx_, {"j-gap", target}), kExitJobFailed);
-  EXPECT_NE(err_.str().find("chunk at offset 1048577, expected 1048576"), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find("chunk at offset 1048577, expected 1048576"), std::string::npos)
+      << err_.str();
   EXPECT_TRUE(DirEntries().empty());
 }
 
 TEST_F(CommandsTest, FetchUnfinishedJobAndUnknownJob) {
   const std::string target = (dir_ / "r.h5").string();
   EXPECT_EQ(RunFetch(*ctx_, {"j-running", target}), kExitPrecondition);
-  EXPECT_EQ(err_.str(), "demctl: fetch j-running: failed precondition: job j-running is running, not succeeded\n");
+  EXPECT_EQ(
+      err_.str(),
+      "demctl: fetch j-running: failed precondition: job j-running is running, not succeeded\n");
   EXPECT_EQ(RunFetch(*ctx_, {"j-missing", target}), kExitNotFound);
   EXPECT_TRUE(DirEntries().empty());
 }

@@ -66,9 +66,9 @@ TEST(JobFormat, DurationsAndBytes) {
 }
 
 TEST(JobFormat, StateNamesRoundTrip) {
-  for (auto s : {dem::v1::JOB_STATE_QUEUED, dem::v1::JOB_STATE_RUNNING,
-                 dem::v1::JOB_STATE_SUCCEEDED, dem::v1::JOB_STATE_FAILED,
-                 dem::v1::JOB_STATE_CANCELLED}) {
+  for (auto s :
+       {dem::v1::JOB_STATE_QUEUED, dem::v1::JOB_STATE_RUNNING, dem::v1::JOB_STATE_SUCCEEDED,
+        dem::v1::JOB_STATE_FAILED, dem::v1::JOB_STATE_CANCELLED}) {
     EXPECT_EQ(ParseStateName(StateName(s)), s);
   }
   EXPECT_EQ(StateName(dem::v1::JOB_STATE_CANCELLED), "cancelled");

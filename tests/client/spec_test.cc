@@ -88,7 +88,8 @@ TEST(BuildSpec, BadUnitNamesTheFlag) {
   f.fill = "0.3";
   f.rpm = "15";
   f.d = "4 s";
-  EXPECT_EQ(UsageErrorOf(f).rfind("--d: \"4 s\" has an unknown unit \"s\"", 0), 0u) << UsageErrorOf(f);
+  EXPECT_EQ(UsageErrorOf(f).rfind("--d: \"4 s\" has an unknown unit \"s\"", 0), 0u)
+      << UsageErrorOf(f);
 }
 
 TEST(BuildSpec, JsonFileWithFlagOverrides) {
@@ -105,13 +106,13 @@ TEST(BuildSpec, JsonFileWithFlagOverrides) {
   f.final_particles = true;
   const dem::v1::JobSpec spec = BuildSpec(f);
   std::filesystem::remove(path);
-  EXPECT_DOUBLE_EQ(spec.fill(), 0.25);          // from the file
-  EXPECT_DOUBLE_EQ(spec.roughness(), 0.001);    // from the file
+  EXPECT_DOUBLE_EQ(spec.fill(), 0.25);        // from the file
+  EXPECT_DOUBLE_EQ(spec.roughness(), 0.001);  // from the file
   EXPECT_DOUBLE_EQ(spec.tumbler_diameter(), 0.2);
   EXPECT_EQ(spec.seed(), 99u);
   EXPECT_EQ(spec.name(), "from file");
-  EXPECT_DOUBLE_EQ(spec.rpm(), 15);             // flag over file
-  EXPECT_DOUBLE_EQ(spec.d(), 0.002);            // flag over file
+  EXPECT_DOUBLE_EQ(spec.rpm(), 15);               // flag over file
+  EXPECT_DOUBLE_EQ(spec.d(), 0.002);              // flag over file
   EXPECT_TRUE(spec.outputs().final_particles());  // --final-particles over file's false
   EXPECT_DOUBLE_EQ(spec.outputs().frame_interval(), 0.5);
 }
@@ -130,7 +131,8 @@ TEST(BuildSpec, BadJsonFilesAreUsageErrors) {
   f.spec_file = WriteTemp("typo.json", R"({"fill": 0.3, "rmp": 15})");
   const std::string typo = UsageErrorOf(f);
   std::filesystem::remove(*f.spec_file);
-  EXPECT_EQ(typo.rfind("--spec " + *f.spec_file + ": not a JobSpec in protobuf JSON", 0), 0u) << typo;
+  EXPECT_EQ(typo.rfind("--spec " + *f.spec_file + ": not a JobSpec in protobuf JSON", 0), 0u)
+      << typo;
   EXPECT_NE(typo.find("rmp"), std::string::npos) << typo;
 
   f.spec_file = WriteTemp("broken.json", "{\"fill\": ");
@@ -138,7 +140,8 @@ TEST(BuildSpec, BadJsonFilesAreUsageErrors) {
   std::filesystem::remove(*f.spec_file);
 
   f.spec_file = "/nonexistent/dir/job.json";
-  EXPECT_EQ(UsageErrorOf(f), "--spec /nonexistent/dir/job.json: cannot read: No such file or directory");
+  EXPECT_EQ(UsageErrorOf(f),
+            "--spec /nonexistent/dir/job.json: cannot read: No such file or directory");
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
-// Band deformation (core/analysis/band_tracker.h): the compacity of a lattice band of known solid fraction,
-// zero outside the band; a prescribed axial displacement (uniform, then sheared with depth) moves the
-// band's centroid by that displacement, with the particle arrays permuted in between; the choice of
-// the snapshot after n circulations, its fallbacks, the horizon and the memory bound.
+// Band deformation (core/analysis/band_tracker.h): the compacity of a lattice band of known solid
+// fraction, zero outside the band; a prescribed axial displacement (uniform, then sheared with
+// depth) moves the band's centroid by that displacement, with the particle arrays permuted in
+// between; the choice of the snapshot after n circulations, its fallbacks, the horizon and the
+// memory bound.
 #include "core/analysis/band_tracker.h"
 
 #include <algorithm>
@@ -29,8 +30,7 @@ Particles Lattice() {
   for (int i = 0; i < 30; ++i)
     for (int j = -10; j < 10; ++j)
       for (int k = 0; k < 32; ++k)
-        p.Add(Vec3(-0.05 + (i + 0.5) * kPitch, (j + 0.5) * kPitch,
-                   -0.042 + (k + 0.5) * kPitch),
+        p.Add(Vec3(-0.05 + (i + 0.5) * kPitch, (j + 0.5) * kPitch, -0.042 + (k + 0.5) * kPitch),
               Vec3::Zero(), Vec3::Zero(), kPitch, 1000.0);
   return p;
 }
@@ -89,8 +89,8 @@ TEST(BandTrackerTest, LatticeBandHasItsSolidFractionAndNothingOutside) {
   for (int iz = 0; iz < b.nz; ++iz)
     for (int ix = 0; ix < b.nx; ++ix) {
       const double c = b.initial_compacity[static_cast<size_t>(iz) * b.nx + ix];
-      const bool in_band = ix >= Cell(-0.040) && ix <= Cell(-0.032) && iz >= Cell(-0.040) &&
-                           iz <= Cell(-0.012);
+      const bool in_band =
+          ix >= Cell(-0.040) && ix <= Cell(-0.032) && iz >= Cell(-0.040) && iz <= Cell(-0.012);
       if (in_band) {
         ++band_cells;
         EXPECT_NEAR(c, solid, 0.02 * solid) << "cell " << ix << ", " << iz;
@@ -125,7 +125,8 @@ TEST(BandTrackerTest, AxialDisplacementMovesTheCentroidEvenWhenArraysArePermuted
   EXPECT_NEAR(before, -0.036, 0.5 * kCell);
   EXPECT_NEAR(after - before, dx, 0.5 * kCell);
   // The tagged volume in the slab is conserved.
-  const double total0 = std::accumulate(b.initial_compacity.begin(), b.initial_compacity.end(), 0.0);
+  const double total0 =
+      std::accumulate(b.initial_compacity.begin(), b.initial_compacity.end(), 0.0);
   const double total1 = std::accumulate(b.compacity.begin(), b.compacity.end(), 0.0);
   EXPECT_NEAR(total1, total0, 1e-5 * total0);
 }

@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include "core/run/collision_probe.h"
 #include "core/engine/rough_wall.h"
-#include "core/scene/sim_config.h"
 #include "core/engine/world.h"
+#include "core/run/collision_probe.h"
+#include "core/scene/sim_config.h"
 
 namespace dem {
 namespace {
@@ -39,8 +39,8 @@ struct Collision {
 
 // Through the same probe RunSimulation uses before a job's first step (core/run/collision_probe.h).
 Collision HeadOnPair(double d1, double d2, double dt_fraction) {
-  const ProbedCollision c = ProbeHeadOnCollision(NoGravity(dt_fraction).species, d1, d2,
-                                                 kTc / dt_fraction);
+  const ProbedCollision c =
+      ProbeHeadOnCollision(NoGravity(dt_fraction).species, d1, d2, kTc / dt_fraction);
   return {c.restitution, c.max_restitution, c.duration_s};
 }
 
@@ -69,17 +69,18 @@ TEST(ContactLawTest, CoarseStepMissesRestitution) {
   const Collision coarse = HeadOnPair(0.004, 0.004, 3.0);
   const Collision coarser = HeadOnPair(0.004, 0.004, 2.0);
   const Collision fine = HeadOnPair(0.004, 0.004, 10.0);
-  std::printf("tc/3: e = %.4f (worst %.4f); tc/2: e = %.4f (worst %.4f); tc/10: e = %.4f (worst "
-              "%.4f)\n",
-              coarse.restitution, coarse.max_restitution, coarser.restitution,
-              coarser.max_restitution, fine.restitution, fine.max_restitution);
+  std::printf(
+      "tc/3: e = %.4f (worst %.4f); tc/2: e = %.4f (worst %.4f); tc/10: e = %.4f (worst "
+      "%.4f)\n",
+      coarse.restitution, coarse.max_restitution, coarser.restitution, coarser.max_restitution,
+      fine.restitution, fine.max_restitution);
   EXPECT_GT(coarse.max_restitution, 1.0);
   EXPECT_LT(coarse.restitution, 1.0);
   EXPECT_GT(coarser.restitution, 1.0);
   EXPECT_LT(std::abs(fine.max_restitution - kE), 0.05 * kE);
   EXPECT_LT(std::abs(fine.restitution - kE), 0.005 * kE);
-  // The step of the balanced and fast presets (tc/10, core/scene/fidelity.cc): e = 0.870 on average over
-  // the contact phases, 0.896 at the worst, and the contact lasts tc within 1.5%.
+  // The step of the balanced and fast presets (tc/10, core/scene/fidelity.cc): e = 0.870 on average
+  // over the contact phases, 0.896 at the worst, and the contact lasts tc within 1.5%.
   EXPECT_LT(std::abs(fine.max_restitution - kE), 0.035 * kE);
   EXPECT_NEAR(fine.duration, kTc, 0.015 * kTc);
   // Finer steps (tc/25, tc/20): every phase within 1.5%.
@@ -197,8 +198,8 @@ TEST(ContactLawTest, InclineRollsWithoutSlip) {
   double slip;
   const double a = InclineAcceleration(0.7, &slip);
   const double expected = 5.0 / 7.0 * 9.81 * std::sin(20.0 * kPi / 180.0);
-  std::printf("incline mu=0.7: a = %.6f m/s^2 (5/7 g sin = %.6f), omega r / v = %.6f\n", a, expected,
-              slip);
+  std::printf("incline mu=0.7: a = %.6f m/s^2 (5/7 g sin = %.6f), omega r / v = %.6f\n", a,
+              expected, slip);
   EXPECT_NEAR(a, expected, 0.01 * expected);
   EXPECT_NEAR(slip, 1.0, 0.01);
 }

@@ -6,10 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include "core/engine/world.h"
 #include "core/run/run_simulation.h"
 #include "core/scene/bed_placement.h"
 #include "core/scene/sim_config.h"
-#include "core/engine/world.h"
 
 namespace dem {
 namespace {
@@ -37,7 +37,8 @@ std::vector<double> RunPile(int threads) {
   w.SetTumblerAngularVelocity(3.0);
   std::mt19937_64 rng(9);
   while (w.particles().size() < 3000) {
-    const Vec3 x(R * (2 * Uniform01(rng) - 1), R * (2 * Uniform01(rng) - 1), R * (2 * Uniform01(rng) - 1));
+    const Vec3 x(R * (2 * Uniform01(rng) - 1), R * (2 * Uniform01(rng) - 1),
+                 R * (2 * Uniform01(rng) - 1));
     if (x.norm() > R - 0.001) continue;
     w.AddParticle(x, Vec3(Uniform01(rng) - 0.5, 0.0, 0.0), 0.0015 * (0.95 + 0.1 * Uniform01(rng)));
   }
@@ -56,7 +57,8 @@ TEST(DeterminismTest, SameThreadsGiveBitIdenticalArrays) {
   EXPECT_TRUE(BitIdentical(two_a, two_b));
   // Different thread counts sum forces in another order: equal to round-off only.
   double worst = 0.0;
-  for (size_t k = 0; k < one_a.size(); k += 9) worst = std::max(worst, std::abs(one_a[k] - two_a[k]));
+  for (size_t k = 0; k < one_a.size(); k += 9)
+    worst = std::max(worst, std::abs(one_a[k] - two_a[k]));
   EXPECT_LT(worst, 1e-9);
 }
 
@@ -83,7 +85,8 @@ TEST(ParticleCountTest, FollowsTheFillFormula) {
   SimConfig c;  // bench-4mm: R = 7 cm, d = 4 mm, fill 0.3, phi 0.6, diameters in [0.95, 1.05] d
   // <d^3> of the uniform distribution is d^3 (1 + p^2).
   const double mean_v = kPi / 6.0 * std::pow(c.d, 3) * (1.0 + c.polydispersity * c.polydispersity);
-  const double expected = c.fill * 4.0 / 3.0 * kPi * std::pow(c.tumbler_radius, 3) * c.packing / mean_v;
+  const double expected =
+      c.fill * 4.0 / 3.0 * kPi * std::pow(c.tumbler_radius, 3) * c.packing / mean_v;
   EXPECT_EQ(BedParticleCount(c), std::llround(expected));
   EXPECT_EQ(BedParticleCount(c), 7698);
   c.polydispersity = 0.0;

@@ -1,14 +1,14 @@
-// Velocity Verlet on a conservative system: frictionless elastic spheres (e = 1, mu = 0) bouncing in a
-// closed smooth sphere, no gravity. Total energy (kinetic + spring) is conserved up to the O(dt^2)
-// error of the integrator.
+// Velocity Verlet on a conservative system: frictionless elastic spheres (e = 1, mu = 0) bouncing
+// in a closed smooth sphere, no gravity. Total energy (kinetic + spring) is conserved up to the
+// O(dt^2) error of the integrator.
 #include <cmath>
 #include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
 
-#include "core/scene/bed_placement.h"
 #include "core/engine/world.h"
+#include "core/scene/bed_placement.h"
 
 namespace dem {
 namespace {
@@ -57,11 +57,12 @@ TEST(EnergyConservationTest, ElasticFrictionlessSpheresInClosedSphere) {
   const double duration = 1e5 * 1e-4 / 50.0;  // 1e5 steps at tc/50
   const EnergyError coarse = MaxEnergyError(50.0, duration);
   const EnergyError fine = MaxEnergyError(100.0, duration);
-  std::printf("relative energy error, tc/50 (1e5 steps, %ld in contact): %.3e between contacts, "
-              "%.3e during; tc/100: %.3e between, %.3e during; ratios %.2f, %.2f\n",
-              static_cast<long>(coarse.contact_steps), coarse.free_flight, coarse.in_contact,
-              fine.free_flight, fine.in_contact, coarse.free_flight / fine.free_flight,
-              coarse.in_contact / fine.in_contact);
+  std::printf(
+      "relative energy error, tc/50 (1e5 steps, %ld in contact): %.3e between contacts, "
+      "%.3e during; tc/100: %.3e between, %.3e during; ratios %.2f, %.2f\n",
+      static_cast<long>(coarse.contact_steps), coarse.free_flight, coarse.in_contact,
+      fine.free_flight, fine.in_contact, coarse.free_flight / fine.free_flight,
+      coarse.in_contact / fine.in_contact);
   EXPECT_GT(coarse.contact_steps, 1000);  // the spheres did collide, many times
   EXPECT_LT(coarse.free_flight, 1e-4);
   EXPECT_GT(coarse.free_flight / fine.free_flight, 3.0);

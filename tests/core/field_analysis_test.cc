@@ -20,7 +20,9 @@ constexpr double kOmega = 15.0 * 2.0 * kPiT / 60.0;  // 15 rpm, rad/s
 
 using V3 = Eigen::Vector3d;
 
-MeanFields MakeGrid(double h, bool sample_outside = true) { return testing::CentredGrid(kR, h, sample_outside); }
+MeanFields MakeGrid(double h, bool sample_outside = true) {
+  return testing::CentredGrid(kR, h, sample_outside);
+}
 
 // Sets velocity and compacity at every node from functions of the node position.
 void Fill(MeanFields& f, const std::function<V3(const V3&)>& velocity,

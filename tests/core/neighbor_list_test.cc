@@ -1,6 +1,6 @@
 // The cell list + Verlet skin finds exactly the touching pairs of a brute-force search, on random
-// configurations and across many rebuilds (with the arrays re-sorted by cell), and contact histories
-// survive the rebuilds.
+// configurations and across many rebuilds (with the arrays re-sorted by cell), and contact
+// histories survive the rebuilds.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -11,8 +11,8 @@
 #include <gtest/gtest.h>
 
 #include "core/engine/neighbor_list.h"
-#include "core/scene/bed_placement.h"
 #include "core/engine/world.h"
+#include "core/scene/bed_placement.h"
 
 namespace dem {
 namespace {
@@ -90,14 +90,14 @@ TEST(NeighborListTest, WorldContactsMatchBruteForceAcrossRebuilds) {
 }
 
 // A settled frictional pile, continued twice from the same state: once with its lists as they are
-// (a huge skin: no rebuild), once with a tiny skin and a re-sort of the arrays at every rebuild. The
-// two agree to round-off; a history lost or mis-assigned at a rebuild would show as a difference of
-// the order of the tangential displacements. (Round-off differences in a dense frictional pile grow
-// by ~10x per 1,000 steps, so the comparison is kept to 2,000 steps.)
+// (a huge skin: no rebuild), once with a tiny skin and a re-sort of the arrays at every rebuild.
+// The two agree to round-off; a history lost or mis-assigned at a rebuild would show as a
+// difference of the order of the tangential displacements. (Round-off differences in a dense
+// frictional pile grow by ~10x per 1,000 steps, so the comparison is kept to 2,000 steps.)
 TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
   WorldConfig c;
   c.threads = 1;
-  c.skin = 0.004;  // more than anything moves in the compared 2,000 steps
+  c.skin = 0.004;               // more than anything moves in the compared 2,000 steps
   c.species.restitution = 0.3;  // settles fast
   c.reorder_every = 0;
   World a(c);
@@ -128,8 +128,9 @@ TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
   }
   double worst = 0.0;
   for (size_t k = 0; k < xa.size(); ++k) worst = std::max(worst, (xa[k] - xb[k]).norm());
-  std::printf("%zu particles, %ld rebuilds, %zu loaded springs, largest position difference %.3e m\n",
-              xa.size(), static_cast<long>(b.list_builds() - builds_before), loaded, worst);
+  std::printf(
+      "%zu particles, %ld rebuilds, %zu loaded springs, largest position difference %.3e m\n",
+      xa.size(), static_cast<long>(b.list_builds() - builds_before), loaded, worst);
   EXPECT_EQ(a.list_builds(), builds_a);
   EXPECT_GT(b.list_builds() - builds_before, 30);
   EXPECT_GT(loaded, 150u);  // enough springs for the comparison to mean something

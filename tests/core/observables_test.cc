@@ -1,6 +1,6 @@
-// Observables of a job (core/analysis/observables.h, core/analysis/recirculation.h): the streamed frame and the final
-// values come from the same computation; what a job does not ask for is not computed; the
-// recirculation time of particles with known periods; the near-wall shell.
+// Observables of a job (core/analysis/observables.h, core/analysis/recirculation.h): the streamed
+// frame and the final values come from the same computation; what a job does not ask for is not
+// computed; the recirculation time of particles with known periods; the near-wall shell.
 #include "core/analysis/observables.h"
 #include "tests/core/synthetic_fields.h"
 
@@ -135,7 +135,7 @@ TEST(ObservablesTest, ComputesWhatIsAskedForAndNothingElse) {
 TEST(ObservablesTest, NearWallSnapshotsKeepTheWallShellOnly) {
   const double R = 0.07, d = 0.004;
   Particles p;
-  p.Add(V3(0.0, 0.0, -(R - 0.5 * d)), V3(0.1, 0, 0), V3::Zero(), d, 1000.0);  // touching: in
+  p.Add(V3(0.0, 0.0, -(R - 0.5 * d)), V3(0.1, 0, 0), V3::Zero(), d, 1000.0);     // touching: in
   p.Add(V3(R - 1.4 * 0.5 * d, 0.0, 0.0), V3(0.2, 0, 0), V3::Zero(), d, 1000.0);  // 1.4 radii: in
   p.Add(V3(0.0, R - 2.0 * d, 0.0), V3(0.3, 0, 0), V3::Zero(), d, 1000.0);        // 4 radii: out
   NearWallSnapshots s(R);
@@ -157,7 +157,8 @@ TEST(RecirculationTest, MeanIntervalBetweenEntriesPerParticle) {
   const double omega = 1.0, R = 0.1;  // omega R = 0.1 m/s: enter above 0.05, leave below 0.025
   RecirculationTracker tracker(omega, R);
   Particles p;
-  for (int i = 0; i < 3; ++i) p.Add(V3(0.01 * i, 0.02, -0.05), V3::Zero(), V3::Zero(), 0.004, 1000.0);
+  for (int i = 0; i < 3; ++i)
+    p.Add(V3(0.01 * i, 0.02, -0.05), V3::Zero(), V3::Zero(), 0.004, 1000.0);
   for (int k = 0; k < 1000; ++k) {
     p.Permute({2, 1, 0});
     for (size_t j = 0; j < p.size(); ++j) {

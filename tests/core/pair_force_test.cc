@@ -1,14 +1,14 @@
-// The blocked, SIMD pair loop (core/engine/force_compute.h) against the plainest possible reference: every
-// pair of a random dense packing tested directly and, if touching, given to the scalar contact law
-// with its own history, forces and torques summed pair by pair. Over several calls (histories carried,
-// contacts made and broken) and for 1, 2 and 3 threads, which exercises the per-thread buffers, the
-// flags that replace the barrier and the rows finished early (NeighborList::reach_). Also the
-// parallel build of the rough-wall candidates.
+// The blocked, SIMD pair loop (core/engine/force_compute.h) against the plainest possible
+// reference: every pair of a random dense packing tested directly and, if touching, given to the
+// scalar contact law with its own history, forces and torques summed pair by pair. Over several
+// calls (histories carried, contacts made and broken) and for 1, 2 and 3 threads, which exercises
+// the per-thread buffers, the flags that replace the barrier and the rows finished early
+// (NeighborList::reach_). Also the parallel build of the rough-wall candidates.
 #include <array>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <memory>
+#include <mutex>
 #include <random>
 #include <utility>
 
@@ -18,10 +18,10 @@
 #include "core/engine/force_compute.h"
 #include "core/engine/neighbor_list.h"
 #include "core/engine/rough_wall.h"
-#include "core/scene/rough_wall_generator.h"
 #include "core/engine/rough_wall_contacts.h"
-#include "core/scene/bed_placement.h"
 #include "core/engine/simd.h"
+#include "core/scene/bed_placement.h"
+#include "core/scene/rough_wall_generator.h"
 
 namespace dem {
 namespace {
@@ -208,8 +208,8 @@ TEST(PairForceTest, ReachBoundsEveryEarlierRowsPartners) {
   std::mt19937_64 rng(2);
   Particles p;
   for (int k = 0; k < 2000; ++k) {
-    p.Add(Vec3(0.05 * Uniform01(rng), 0.02 * Uniform01(rng), 0.01 * Uniform01(rng)),
-          Vec3::Zero(), Vec3::Zero(), 0.002, 1000.0);
+    p.Add(Vec3(0.05 * Uniform01(rng), 0.02 * Uniform01(rng), 0.01 * Uniform01(rng)), Vec3::Zero(),
+          Vec3::Zero(), 0.002, 1000.0);
   }
   NeighborList list(0.0004, true);
   list.Build(p, {}, 2);

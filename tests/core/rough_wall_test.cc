@@ -1,5 +1,5 @@
-// Rough wall of SPEC "Walls": the generated monolayer (count, no overlap, radius, determinism) and the
-// RoughWall grid lookup against brute force.
+// Rough wall of SPEC "Walls": the generated monolayer (count, no overlap, radius, determinism) and
+// the RoughWall grid lookup against brute force.
 #include "core/engine/rough_wall.h"
 #include "core/scene/rough_wall_generator.h"
 
@@ -22,7 +22,7 @@ namespace {
 
 using Vec3 = Eigen::Vector3d;
 
-constexpr double kR = 0.07;          // tumbler radius of the paper
+constexpr double kR = 0.07;  // tumbler radius of the paper
 constexpr uint64_t kSeed = 20240611;
 
 double CentreRadius(double dw) { return kR + 0.5 * dw; }
@@ -42,9 +42,9 @@ struct PairStats {
   size_t touching = 0;  // centres with a neighbour closer than `touch`
 };
 
-// Exact minimum pair distance, independent of the generator's and RoughWall's grids: points sorted by
-// x, and every pair closer than `cutoff` has |dx| < cutoff, so the sweep stops there. With the true
-// brute force (all pairs) when `brute` is set.
+// Exact minimum pair distance, independent of the generator's and RoughWall's grids: points sorted
+// by x, and every pair closer than `cutoff` has |dx| < cutoff, so the sweep stops there. With the
+// true brute force (all pairs) when `brute` is set.
 PairStats Pairs(const std::vector<Vec3>& p, double cutoff, double touch, bool brute) {
   std::vector<size_t> order(p.size());
   std::iota(order.begin(), order.end(), size_t{0});
@@ -108,7 +108,8 @@ TEST_P(RoughWallSizes, DeterministicForSeed) {
   const std::vector<Vec3>& first = Wall(dw);
   ASSERT_EQ(again.size(), first.size());
   size_t differing = 0;
-  for (size_t k = 0; k < first.size(); ++k) differing += (again[k].array() != first[k].array()).any();
+  for (size_t k = 0; k < first.size(); ++k)
+    differing += (again[k].array() != first[k].array()).any();
   EXPECT_EQ(differing, 0u);
 
   const std::vector<Vec3> other = GenerateRoughWallCentres(CentreRadius(dw), dw, kSeed + 1);
@@ -121,7 +122,8 @@ TEST_P(RoughWallSizes, DeterministicForSeed) {
 
 INSTANTIATE_TEST_SUITE_P(PaperRoughness, RoughWallSizes, ::testing::Values(0.006, 0.002, 0.001),
                          [](const ::testing::TestParamInfo<double>& i) {
-                           return std::to_string(static_cast<int>(std::lround(i.param * 1e3))) + "mm";
+                           return std::to_string(static_cast<int>(std::lround(i.param * 1e3))) +
+                                  "mm";
                          });
 
 // The paper quotes 2,300 wall particles for 6 mm. The Fejes Toth bound (N points on a sphere with
@@ -133,16 +135,18 @@ TEST(RoughWallPaper, SixMillimetreCountComparableToPaper) {
   const double rc = CentreRadius(dw);
   const double n = static_cast<double>(Wall(dw).size());
   const double chord2 = (dw / rc) * (dw / rc);
-  const double bound_rhs = 4.0 - 1.0 / std::pow(std::sin(std::numbers::pi * n / (6.0 * (n - 2.0))), 2);
+  const double bound_rhs =
+      4.0 - 1.0 / std::pow(std::sin(std::numbers::pi * n / (6.0 * (n - 2.0))), 2);
   std::printf("6 mm wall: %.0f particles (paper: 2,300, %.1f%%)\n", n, 100.0 * n / 2300.0);
   EXPECT_GE(n, 0.85 * 2300.0);
   EXPECT_GE(bound_rhs, chord2);  // n respects the Fejes Toth bound
-  const double paper_rhs = 4.0 - 1.0 / std::pow(std::sin(std::numbers::pi * 2300.0 / (6.0 * 2298.0)), 2);
+  const double paper_rhs =
+      4.0 - 1.0 / std::pow(std::sin(std::numbers::pi * 2300.0 / (6.0 * 2298.0)), 2);
   EXPECT_LT(paper_rhs, chord2);  // and 2,300 does not
 }
 
-// 4 pi rc^2 / ((sqrt 3 / 2) dw^2): 1,141,681 for the 0.25 mm wall, of which the paper's 1.13 million
-// is 99%.
+// 4 pi rc^2 / ((sqrt 3 / 2) dw^2): 1,141,681 for the 0.25 mm wall, of which the paper's 1.13
+// million is 99%.
 TEST(RoughWallPaper, HexagonalCount) {
   EXPECT_NEAR(HexagonalWallCount(0.070125, 0.00025), 1141681.50, 0.01);
   EXPECT_NEAR(HexagonalWallCount(0.073, 0.006), 2147.94, 0.01);
@@ -155,7 +159,8 @@ TEST(RoughWallGenerator, RejectsBadArguments) {
   EXPECT_THROW(GenerateRoughWallCentres(std::nan(""), 0.002, 1), std::invalid_argument);
 }
 
-// ---- RoughWall lookup ----------------------------------------------------------------------------
+// ---- RoughWall lookup
+// ----------------------------------------------------------------------------
 
 double Uniform(std::mt19937_64& rng, double lo, double hi) {
   return lo + (hi - lo) * static_cast<double>(rng() >> 11) * 0x1.0p-53;
@@ -196,11 +201,13 @@ void ExpectLookupMatchesBruteForce(double dw, double max_query_radius, int queri
     wall.ForEachWithin(p, radius, [&](uint32_t k) { got.push_back(k); });
     wall.ForEachWithin(p, radius, [&](uint32_t k) { got_again.push_back(k); });
     for (size_t k = 0; k < centres.size(); ++k) {
-      if ((centres[k] - p).squaredNorm() <= radius * radius) want.push_back(static_cast<uint32_t>(k));
+      if ((centres[k] - p).squaredNorm() <= radius * radius)
+        want.push_back(static_cast<uint32_t>(k));
     }
     ASSERT_EQ(got, got_again);
     std::sort(got.begin(), got.end());
-    ASSERT_TRUE(std::adjacent_find(got.begin(), got.end()) == got.end()) << "duplicate at query " << q;
+    ASSERT_TRUE(std::adjacent_find(got.begin(), got.end()) == got.end())
+        << "duplicate at query " << q;
     ASSERT_EQ(got, want) << "query " << q;
     hits += want.size();
     nonempty += !want.empty();
@@ -213,11 +220,13 @@ void ExpectLookupMatchesBruteForce(double dw, double max_query_radius, int queri
 }
 
 TEST(RoughWallLookup, MatchesBruteForceSixMillimetre) {
-  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.006, 0.5 * 0.0021 + 0.003 + 0.0005, 3000));
+  ASSERT_NO_FATAL_FAILURE(
+      ExpectLookupMatchesBruteForce(0.006, 0.5 * 0.0021 + 0.003 + 0.0005, 3000));
 }
 
 TEST(RoughWallLookup, MatchesBruteForceTwoMillimetre) {
-  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.002, 0.5 * 0.0021 + 0.001 + 0.0002, 2000));
+  ASSERT_NO_FATAL_FAILURE(
+      ExpectLookupMatchesBruteForce(0.002, 0.5 * 0.0021 + 0.001 + 0.0002, 2000));
 }
 
 TEST(RoughWallLookup, MatchesBruteForceWithMemoryCap) {
@@ -225,7 +234,8 @@ TEST(RoughWallLookup, MatchesBruteForceWithMemoryCap) {
   ExpectLookupMatchesBruteForce(0.001, 0.0015, 1000);
 }
 
-// Degenerate inputs stay defined: an empty wall, and queries far outside or not finite find nothing.
+// Degenerate inputs stay defined: an empty wall, and queries far outside or not finite find
+// nothing.
 TEST(RoughWallLookup, EmptyWallAndFarOrNonFiniteQueries) {
   const RoughWall empty({}, 0.002, 0.003);
   int calls = 0;

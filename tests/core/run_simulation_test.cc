@@ -1,5 +1,5 @@
-// End-to-end RunSimulation on a small scene: counts, finite state inside the tumbler, outputs filled,
-// cancellation, and the stability guard on a time step that is far too coarse.
+// End-to-end RunSimulation on a small scene: counts, finite state inside the tumbler, outputs
+// filled, cancellation, and the stability guard on a time step that is far too coarse.
 #include "core/run/run_simulation.h"
 
 #include <cmath>
@@ -29,7 +29,10 @@ SimConfig SmallScene() {
 
 class CountingObserver : public RunObserver {
  public:
-  void OnProgress(const RunProgress& p) override { ++progress; last = p; }
+  void OnProgress(const RunProgress& p) override {
+    ++progress;
+    last = p;
+  }
   void OnFrame(const FieldFrame& f) override {
     ++frames;
     last_frame = f;
@@ -68,8 +71,8 @@ TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   // tc/50 resolves the collision: the probe rebounds with the material's e after tc.
   EXPECT_NEAR(o.numerical_restitution, 0.87, 0.005);
   EXPECT_NEAR(o.numerical_collision_time_s, 1e-4, 2e-6);
-  // Every centre stayed inside the wall (within a contact overlap); the rotating energy peaked above
-  // the window's mean but within the same order.
+  // Every centre stayed inside the wall (within a contact overlap); the rotating energy peaked
+  // above the window's mean but within the same order.
   EXPECT_LT(o.max_centre_radius_m, c.tumbler_radius - 0.5 * 0.95 * c.d + 0.05 * c.d);
   EXPECT_GT(o.max_centre_radius_m, 0.5 * c.tumbler_radius);
   EXPECT_GE(o.max_kinetic_energy_j, 0.5 * o.kinetic_energy_j);

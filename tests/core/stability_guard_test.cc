@@ -6,8 +6,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/run/stability_guard.h"
 #include "core/engine/world.h"
+#include "core/run/stability_guard.h"
 
 namespace dem {
 namespace {
@@ -28,7 +28,8 @@ TEST(StabilityGuardTest, CatchesAnUnstableTimeStep) {
   int64_t step = 0;
   for (; step < 100000 && s.ok(); step += 50) {
     w.Run(50);
-    s = guard.Check(w.particles(), w.TakeMaxOverlapRatio(), w.KineticEnergy(), w.step_count(), w.time());
+    s = guard.Check(w.particles(), w.TakeMaxOverlapRatio(), w.KineticEnergy(), w.step_count(),
+                    w.time());
   }
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.code(), StatusCode::kAborted);

@@ -34,7 +34,15 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   v1::JobEvent last;
   v1::WatchJobRequest w;
   w.set_id(id);
-  ASSERT_TRUE(handler_->WatchJob(w, [&](const v1::JobEvent& e) { last = e; return true; }, [] { return false; }).ok());
+  ASSERT_TRUE(handler_
+                  ->WatchJob(
+                      w,
+                      [&](const v1::JobEvent& e) {
+                        last = e;
+                        return true;
+                      },
+                      [] { return false; })
+                  .ok());
   ASSERT_EQ(last.state(), v1::JOB_STATE_SUCCEEDED) << last.message();
 
   std::string bytes, sha;
@@ -42,15 +50,18 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   int chunks = 0;
   v1::FetchResultRequest f;
   f.set_id(id);
-  ASSERT_TRUE(handler_->FetchResult(f, [&](const v1::ResultChunk& c) {
-    EXPECT_EQ(c.offset(), static_cast<int64_t>(bytes.size()));
-    EXPECT_LE(c.data().size(), DemServiceHandler::kChunkBytes);
-    bytes += c.data();
-    sha = c.sha256();
-    total = c.total_size();
-    ++chunks;
-    return true;
-  }).ok());
+  ASSERT_TRUE(handler_
+                  ->FetchResult(f,
+                                [&](const v1::ResultChunk& c) {
+                                  EXPECT_EQ(c.offset(), static_cast<int64_t>(bytes.size()));
+                                  EXPECT_LE(c.data().size(), DemServiceHandler::kChunkBytes);
+                                  bytes += c.data();
+                                  sha = c.sha256();
+                                  total = c.total_size();
+                                  ++chunks;
+                                  return true;
+                                })
+                  .ok());
   EXPECT_GE(chunks, 1);
   EXPECT_EQ(static_cast<int64_t>(bytes.size()), total);
   EXPECT_EQ(Sha256::Hex(bytes), sha);
@@ -59,7 +70,13 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   // Resume from an offset: the rest only.
   f.set_offset(total - 10);
   std::string rest;
-  ASSERT_TRUE(handler_->FetchResult(f, [&](const v1::ResultChunk& c) { rest += c.data(); return true; }).ok());
+  ASSERT_TRUE(handler_
+                  ->FetchResult(f,
+                                [&](const v1::ResultChunk& c) {
+                                  rest += c.data();
+                                  return true;
+                                })
+                  .ok());
   EXPECT_EQ(rest, bytes.substr(total - 10));
   f.set_offset(total + 1);
   Status bad = handler_->FetchResult(f, [](const v1::ResultChunk&) { return true; });

@@ -31,8 +31,9 @@ class DemdProcess {
       freopen(log.c_str(), "a", stdout);
       freopen(log.c_str(), "a", stderr);
       const std::string w = std::to_string(workers);
-      execl(DEMD_PATH, DEMD_PATH, "serve", "--listen", "127.0.0.1:0", "--data-dir", data_dir.c_str(),
-            "--workers", w.c_str(), "--port-file", port_file_.c_str(), static_cast<char*>(nullptr));
+      execl(DEMD_PATH, DEMD_PATH, "serve", "--listen", "127.0.0.1:0", "--data-dir",
+            data_dir.c_str(), "--workers", w.c_str(), "--port-file", port_file_.c_str(),
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     testing::WaitFor([&] { return std::filesystem::exists(port_file_); }, std::chrono::seconds(30));
@@ -80,8 +81,10 @@ std::string Trim(std::string s) {
 }
 
 std::string TinySubmit(const std::string& sample_revolutions = "0.02") {
-  return "submit --fill 0.05 --roughness 0 --rpm 60 --d 8mm --settle-time 0.05s --warmup-revolutions 0 "
-         "--threads 1 --name e2e --sample-revolutions " + sample_revolutions;
+  return "submit --fill 0.05 --roughness 0 --rpm 60 --d 8mm --settle-time 0.05s "
+         "--warmup-revolutions 0 "
+         "--threads 1 --name e2e --sample-revolutions " +
+         sample_revolutions;
 }
 
 TEST(EndToEnd, SubmitWatchFetchOpen) {
@@ -105,7 +108,8 @@ TEST(EndToEnd, SubmitWatchFetchOpen) {
   ASSERT_EQ(status.exit_code, 0);
   auto sha = Sha256HexOfFile(out);
   ASSERT_TRUE(sha.ok());
-  EXPECT_NE(status.out.find(*sha), std::string::npos) << "status must report the fetched file's SHA-256";
+  EXPECT_NE(status.out.find(*sha), std::string::npos)
+      << "status must report the fetched file's SHA-256";
 
   hid_t f = H5Fopen(out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
@@ -152,9 +156,12 @@ TEST(EndToEnd, RestartKeepsFinishedJobsAndRerunsTheRest) {
     ASSERT_EQ(Demctl(demd.address(), "watch " + done).exit_code, 0);
     running = Trim(Demctl(demd.address(), TinySubmit("0.3")).out);
     queued = Trim(Demctl(demd.address(), TinySubmit()).out);
-    ASSERT_TRUE(testing::WaitFor([&] {
-      return Demctl(demd.address(), "status " + running + " --json").out.find("RUNNING") != std::string::npos;
-    }, seconds(30)));
+    ASSERT_TRUE(testing::WaitFor(
+        [&] {
+          return Demctl(demd.address(), "status " + running + " --json").out.find("RUNNING") !=
+                 std::string::npos;
+        },
+        seconds(30)));
     const int status = demd.Stop();
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "demd exits cleanly on SIGTERM";
   }

@@ -28,12 +28,14 @@ TEST(JobQueue, RunsJobsInSubmissionOrderOnOneWorker) {
     ids.push_back(job->id());
   }
   q->Start();
-  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, ids[2]) == v1::JOB_STATE_SUCCEEDED; }, seconds(120)));
+  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, ids[2]) == v1::JOB_STATE_SUCCEEDED; },
+                               seconds(120)));
   double prev_finish = 0;
   for (const std::string& id : ids) {
     v1::Job job = *q->Get(id);
     EXPECT_EQ(job.state(), v1::JOB_STATE_SUCCEEDED) << job.message();
-    EXPECT_GE(job.started_unix_s(), prev_finish) << "one worker must run jobs one after the other, in order";
+    EXPECT_GE(job.started_unix_s(), prev_finish)
+        << "one worker must run jobs one after the other, in order";
     prev_finish = job.finished_unix_s();
     EXPECT_EQ(job.result_sha256().size(), 64u);
     EXPECT_GT(job.result_size_bytes(), 1000);
@@ -53,7 +55,8 @@ TEST(JobQueue, CancelQueuedAndRunningJobs) {
   auto queued = q->Submit(testing::TinySpec());
   ASSERT_TRUE(running.ok() && queued.ok());
   q->Start();
-  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, running->id()) == v1::JOB_STATE_RUNNING; }, seconds(30)));
+  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, running->id()) == v1::JOB_STATE_RUNNING; },
+                               seconds(30)));
 
   auto c1 = q->Cancel(queued->id());
   ASSERT_TRUE(c1.ok());
@@ -61,7 +64,8 @@ TEST(JobQueue, CancelQueuedAndRunningJobs) {
 
   auto c2 = q->Cancel(running->id());
   ASSERT_TRUE(c2.ok());
-  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, running->id()) == v1::JOB_STATE_CANCELLED; }, seconds(30)))
+  ASSERT_TRUE(testing::WaitFor(
+      [&] { return StateOf(*q, running->id()) == v1::JOB_STATE_CANCELLED; }, seconds(30)))
       << "a running job must stop within a guard interval";
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "results" / (running->id() + ".h5")));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "results" / (running->id() + ".h5.partial")));
@@ -85,7 +89,8 @@ TEST(JobQueue, BadSubmissionLeavesOtherJobsAlone) {
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(q->List(v1::JOB_STATE_UNSPECIFIED, 0).size(), 1u) << "a refused job is not recorded";
-  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, good->id()) == v1::JOB_STATE_SUCCEEDED; }, seconds(60)));
+  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, good->id()) == v1::JOB_STATE_SUCCEEDED; },
+                               seconds(60)));
 }
 
 TEST(JobQueue, UnstableJobFailsWithCauseAndWritesNoResult) {
@@ -117,8 +122,13 @@ TEST(JobQueue, WatchReplaysFromSequenceNumber) {
   ASSERT_TRUE(job.ok());
   q->Start();
   std::vector<v1::JobEvent> all;
-  Status s = q->Watch(job->id(), 0, [&](const v1::JobEvent& e) { all.push_back(e); return true; },
-                      [] { return false; });
+  Status s = q->Watch(
+      job->id(), 0,
+      [&](const v1::JobEvent& e) {
+        all.push_back(e);
+        return true;
+      },
+      [] { return false; });
   ASSERT_TRUE(s.ok());
   ASSERT_GE(all.size(), 3u);  // queued, running, ..., succeeded
   for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(all[i].seq(), i + 1);
@@ -130,11 +140,19 @@ TEST(JobQueue, WatchReplaysFromSequenceNumber) {
   // Resume from the middle: exactly the tail.
   const uint64_t from = all[all.size() / 2].seq();
   std::vector<v1::JobEvent> tail;
-  ASSERT_TRUE(q->Watch(job->id(), from, [&](const v1::JobEvent& e) { tail.push_back(e); return true; },
-                       [] { return false; }).ok());
+  ASSERT_TRUE(q->Watch(
+                   job->id(), from,
+                   [&](const v1::JobEvent& e) {
+                     tail.push_back(e);
+                     return true;
+                   },
+                   [] { return false; })
+                  .ok());
   ASSERT_EQ(tail.size(), all.size() - (from - 1));
   EXPECT_EQ(tail.front().seq(), from);
-  EXPECT_EQ(q->Watch("nope", 0, [](const v1::JobEvent&) { return true; }, [] { return false; }).code(),
+  EXPECT_EQ(q->Watch(
+                 "nope", 0, [](const v1::JobEvent&) { return true; }, [] { return false; })
+                .code(),
             StatusCode::kNotFound);
 }
 
@@ -148,13 +166,15 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
     auto done = q->Submit(testing::TinySpec());
     ASSERT_TRUE(done.ok());
     done_id = done->id();
-    ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, done_id) == v1::JOB_STATE_SUCCEEDED; }, seconds(60)));
+    ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, done_id) == v1::JOB_STATE_SUCCEEDED; },
+                                 seconds(60)));
     sha = q->Get(done_id)->result_sha256();
     auto longer = q->Submit(testing::TinySpec(/*sample_revolutions=*/0.3));
     auto queued = q->Submit(testing::TinySpec());
     interrupted_id = longer->id();
     queued_id = queued->id();
-    ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, interrupted_id) == v1::JOB_STATE_RUNNING; }, seconds(30)));
+    ASSERT_TRUE(testing::WaitFor(
+        [&] { return StateOf(*q, interrupted_id) == v1::JOB_STATE_RUNNING; }, seconds(30)));
     q->Shutdown();  // as on SIGTERM: the running job is interrupted
     EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_RUNNING);
     last_seq = q->Get(interrupted_id)->last_event_seq();
@@ -170,14 +190,20 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
   EXPECT_EQ(q->Get(interrupted_id)->last_event_seq(), last_seq + 1);
   q->Start();
   std::vector<v1::JobEvent> resumed;
-  ASSERT_TRUE(q->Watch(interrupted_id, last_seq + 1,
-                       [&](const v1::JobEvent& e) { resumed.push_back(e); return true; },
-                       [] { return false; }).ok());
+  ASSERT_TRUE(q->Watch(
+                   interrupted_id, last_seq + 1,
+                   [&](const v1::JobEvent& e) {
+                     resumed.push_back(e);
+                     return true;
+                   },
+                   [] { return false; })
+                  .ok());
   ASSERT_FALSE(resumed.empty());
   EXPECT_EQ(resumed.front().seq(), last_seq + 1);
   EXPECT_EQ(resumed.front().state(), v1::JOB_STATE_QUEUED);
   EXPECT_EQ(resumed.back().state(), v1::JOB_STATE_SUCCEEDED);
-  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, queued_id) == v1::JOB_STATE_SUCCEEDED; }, seconds(180)));
+  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, queued_id) == v1::JOB_STATE_SUCCEEDED; },
+                               seconds(180)));
   EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_SUCCEEDED);
   EXPECT_EQ(q->Get(interrupted_id)->attempts(), 2);
 }

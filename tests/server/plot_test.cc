@@ -41,8 +41,8 @@ TEST(DemctlPlot, DrawsEveryFigureOfARealResult) {
   ASSERT_TRUE(google::protobuf::util::MessageToJsonString(testing::TinySpec(0.05), &json).ok());
   std::ofstream(dir / "spec.json") << json;
   const std::string result = dir / "r.h5";
-  ASSERT_EQ(Shell(std::string(DEMD_PATH) + " run --spec " + (dir / "spec.json") + " --out " + result +
-                  " > " + (dir / "demd.log") + " 2>&1"),
+  ASSERT_EQ(Shell(std::string(DEMD_PATH) + " run --spec " + (dir / "spec.json") + " --out " +
+                  result + " > " + (dir / "demd.log") + " 2>&1"),
             0)
       << "see " << (dir / "demd.log");
   EXPECT_TRUE(std::filesystem::exists(dir / "r.xmf"));  // demd run writes it next to --out
@@ -57,7 +57,8 @@ TEST(DemctlPlot, DrawsEveryFigureOfARealResult) {
   ASSERT_EQ(Shell(std::string(DEMCTL_PATH) + " plot " + result + " -o " + plots + " > " + listing),
             0);
   std::ifstream printed(listing);
-  const std::string out((std::istreambuf_iterator<char>(printed)), std::istreambuf_iterator<char>());
+  const std::string out((std::istreambuf_iterator<char>(printed)),
+                        std::istreambuf_iterator<char>());
   for (const char* name : {"trajectories_top.png", "trajectories_side.png", "topography.png",
                            "profiles.png", "compacity_x0.png", "band.png"}) {
     const std::string path = plots + "/" + name;
@@ -90,13 +91,13 @@ TEST(DemctlPlot, BandFigureOnlyWithTheBand) {
   ASSERT_TRUE(google::protobuf::util::MessageToJsonString(spec, &json).ok());
   std::ofstream(dir / "spec.json") << json;
   const std::string result = dir / "r.h5";
-  ASSERT_EQ(Shell(std::string(DEMD_PATH) + " run --spec " + (dir / "spec.json") + " --out " + result +
-                  " > " + (dir / "demd.log") + " 2>&1"),
+  ASSERT_EQ(Shell(std::string(DEMD_PATH) + " run --spec " + (dir / "spec.json") + " --out " +
+                  result + " > " + (dir / "demd.log") + " 2>&1"),
             0)
       << "see " << (dir / "demd.log");
-  ASSERT_EQ(Shell(std::string(DEMCTL_PATH) + " plot " + result + " -o " + (dir / "p") +
-                  " > /dev/null"),
-            0);
+  ASSERT_EQ(
+      Shell(std::string(DEMCTL_PATH) + " plot " + result + " -o " + (dir / "p") + " > /dev/null"),
+      0);
   EXPECT_TRUE(IsPng(dir / "p/compacity_x0.png"));
   EXPECT_FALSE(std::filesystem::exists(dir / "p/band.png"));
 }

@@ -87,7 +87,8 @@ void AddObservables(RunOutput& out) {
   for (int k = 0; k < 2; ++k) {
     Trajectory t;
     t.start = Eigen::Vector3d(-0.03 + 0.01 * k, 0.0, -0.06);
-    for (int i = 0; i < 5 + k; ++i) t.path.push_back(t.start + Eigen::Vector3d(0.001 * i, 0.01 * i, 0));
+    for (int i = 0; i < 5 + k; ++i)
+      t.path.push_back(t.start + Eigen::Vector3d(0.001 * i, 0.01 * i, 0));
     t.end = k == 0 ? TrajectoryEnd::kCirculated : TrajectoryEnd::kLeftField;
     if (k == 0) {
       t.displacement_m = 0.004;
@@ -124,7 +125,8 @@ TEST(ResultWriter, WritesTheDocumentedLayout) {
   v1::JobSpec spec = testing::TinySpec();
   auto config = SpecToConfig(spec, ServerLimits{});
   ASSERT_TRUE(config.ok());
-  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
+  ASSERT_TRUE(
+      WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
   EXPECT_FALSE(std::filesystem::exists(path + ".partial"));
 
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -291,7 +293,8 @@ TEST(ResultWriter, WritesTheBand) {
   const std::vector<double> z = testing::ReadDoubles(f, "/band/z");
   ASSERT_EQ(z.size(), 3u);
   EXPECT_DOUBLE_EQ(z[2], -0.02 + 0.02);
-  EXPECT_EQ(testing::ReadDoubleVectorAttr(f, "band", "origin"), (std::vector<double>{-0.015, -0.02}));
+  EXPECT_EQ(testing::ReadDoubleVectorAttr(f, "band", "origin"),
+            (std::vector<double>{-0.015, -0.02}));
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "spacing"), 0.01);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "x_min"), -0.04);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "band", "x_max"), -0.03);
@@ -399,7 +402,8 @@ TEST(ResultWriter, XdmfNextToTheResultDescribesTheFields) {
   v1::JobSpec spec = testing::TinySpec();
   auto config = SpecToConfig(spec, ServerLimits{});
   ASSERT_TRUE(config.ok());
-  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
+  ASSERT_TRUE(
+      WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
   const std::string xmf = dir / "j-000042.xmf";
   EXPECT_EQ(XdmfPathFor(path), xmf);
   ASSERT_TRUE(std::filesystem::exists(xmf));
@@ -469,7 +473,8 @@ TEST(ResultWriter, NoXdmfWithoutMeanFields) {
   spec.mutable_outputs()->set_mean_fields(false);
   auto config = SpecToConfig(spec, ServerLimits{});
   ASSERT_TRUE(config.ok());
-  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
+  ASSERT_TRUE(
+      WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
   EXPECT_TRUE(std::filesystem::exists(path));
   EXPECT_FALSE(std::filesystem::exists(dir / "r.xmf"));
 }
@@ -482,7 +487,8 @@ TEST(ResultWriter, SkipsWhatWasNotAskedFor) {
   spec.mutable_outputs()->set_mean_fields(false);
   auto config = SpecToConfig(spec, ServerLimits{});
   ASSERT_TRUE(config.ok());
-  ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
+  ASSERT_TRUE(
+      WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
   EXPECT_EQ(H5Lexists(f, "particles", H5P_DEFAULT), 0);

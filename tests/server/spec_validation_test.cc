@@ -118,7 +118,8 @@ TEST(SpecValidation, NanAndInfinityAnywhere) {
     s.mutable_outputs()->set_grid_cell(bad);
     ExpectRefused(s, "outputs.grid_cell", "finite");
   }
-  EXPECT_TRUE(SpecToConfig(Good(), ServerLimits{}).ok()) << "the same spec with finite values is accepted";
+  EXPECT_TRUE(SpecToConfig(Good(), ServerLimits{}).ok())
+      << "the same spec with finite values is accepted";
 }
 
 TEST(SpecValidation, ParticleCountAboveServerLimit) {
@@ -128,7 +129,8 @@ TEST(SpecValidation, ParticleCountAboveServerLimit) {
   StatusOr<SimConfig> c = SpecToConfig(s, limits);
   ASSERT_FALSE(c.ok());
   EXPECT_EQ(c.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(c.status().message().find("particle count 7698"), std::string::npos) << c.status().message();
+  EXPECT_NE(c.status().message().find("particle count 7698"), std::string::npos)
+      << c.status().message();
   EXPECT_NE(c.status().message().find("limit of 5000"), std::string::npos) << c.status().message();
 }
 
@@ -317,13 +319,15 @@ TEST(SpecValidation, BandFieldsInRange) {
                 "outputs.band_x_max", "finite");
   // -0.02 is above the default band_x_max -0.03: both named.
   const v1::JobSpec crossed = with([](v1::OutputSpec* o) { o->set_band_x_min(-0.02); });
-  ExpectRefused(crossed, "outputs.band_x_min = -0.02 m", "must be below outputs.band_x_max = -0.03");
+  ExpectRefused(crossed, "outputs.band_x_min = -0.02 m",
+                "must be below outputs.band_x_max = -0.03");
   for (uint32_t n : {0u, 11u})
     ExpectRefused(with([n](v1::OutputSpec* o) { o->set_band_circulations(n); }),
                   "outputs.band_circulations", "[1, 10]");
   for (double w : {0.001, -0.003, 0.036})
     ExpectRefused(with([w](v1::OutputSpec* o) { o->set_band_slab_half_width(w); }),
-                  "outputs.band_slab_half_width", "[0.002, 0.035] m (d / 2 to R / 2, or 0 for 1.5 d)");
+                  "outputs.band_slab_half_width",
+                  "[0.002, 0.035] m (d / 2 to R / 2, or 0 for 1.5 d)");
   StatusOr<SimConfig> c = SpecToConfig(with([](v1::OutputSpec* o) {
                                          o->set_band_x_min(0.01);
                                          o->set_band_x_max(0.02);
