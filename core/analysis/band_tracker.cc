@@ -143,4 +143,39 @@ BandDeformation BandTracker::Result(double circulation_time_s) const {
   return b;
 }
 
+void BandTracker::Visit(Archive& ar) {
+  ar.Field("interval_s", interval_s_);
+  ar.Field("tagged", tagged_);
+  ar.Field("tag_time_s", tag_time_s_);
+  ar.Field("last_time_s", last_time_s_);
+  ar.Field("tagged_count", tagged_count_);
+  ar.Field("tag", tag_);
+  ar.Field("current_index", current_index_);
+  ar.Field("current_samples", current_samples_);
+  ar.Field("current_time_sum", current_time_sum_);
+  ar.Field("volume", volume_);
+  // The snapshots as one time array and one flat array of nz*nx values each.
+  const size_t cells = static_cast<size_t>(n_) * n_;
+  std::vector<double> times;
+  std::vector<float> values;
+  if (!ar.loading()) {
+    for (const Snapshot& s : snapshots_) {
+      times.push_back(s.time_s);
+      values.insert(values.end(), s.compacity.begin(), s.compacity.end());
+    }
+  }
+  ar.Field("snapshot_time_s", times);
+  ar.Field("snapshot_compacity", values);
+  if (!ar.loading()) return;
+  if (values.size() != times.size() * cells || volume_.size() != cells) {
+    ar.Fail("band: snapshot sizes differ from the job's grid");
+    return;
+  }
+  snapshots_.clear();
+  for (size_t k = 0; k < times.size(); ++k) {
+    snapshots_.push_back({times[k], std::vector<float>(values.begin() + k * cells,
+                                                       values.begin() + (k + 1) * cells)});
+  }
+}
+
 }  // namespace dem

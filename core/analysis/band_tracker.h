@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/analysis/observables.h"
+#include "core/engine/archive.h"
 #include "core/engine/particles.h"
 
 namespace dem {
@@ -66,6 +67,9 @@ class BandTracker {
   double interval_s() const { return interval_s_; }
   // Mean sample time of each snapshot so far, the unfinished interval last.
   std::vector<double> SnapshotTimes() const;
+
+  // The tags, the closed snapshots and the interval being accumulated, for checkpoints.
+  void Visit(Archive& ar);
 
  private:
   struct Snapshot {

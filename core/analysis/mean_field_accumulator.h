@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/analysis/mean_fields.h"
+#include "core/engine/archive.h"
 #include "core/engine/particles.h"
 
 namespace dem {
@@ -33,6 +34,19 @@ class MeanFieldAccumulator {
 
   int n() const { return n_; }
   double cell() const { return h_; }
+
+  // The sums so far, for checkpoints (the grid comes from the constructor's arguments).
+  void Visit(Archive& ar) {
+    ar.Field("snapshots", snapshots_);
+    ar.Field("mass", mass_);
+    ar.Field("momentum", momentum_);
+    ar.Field("volume", volume_);
+    ar.Field("count", count_);
+    const size_t cells = static_cast<size_t>(n_) * n_ * n_;
+    if (ar.loading() && (mass_.size() != cells || momentum_.size() != 3 * cells ||
+                         volume_.size() != cells || count_.size() != cells))
+      ar.Fail("mean_fields: grid size differs from the job's");
+  }
 
  private:
   size_t Index(int ix, int iy, int iz) const {

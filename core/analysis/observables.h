@@ -11,6 +11,7 @@
 #include "core/analysis/field_analysis.h"
 #include "core/analysis/mean_fields.h"
 #include "core/analysis/recirculation.h"
+#include "core/engine/archive.h"
 #include "core/engine/particles.h"
 #include "core/scene/sim_config.h"
 
@@ -35,6 +36,15 @@ class NearWallSnapshots {
   NearWallSnapshots(double wall_radius, double wall_distance_radii = 1.5);
   void Capture(const Particles& p);
   int64_t snapshots() const { return snapshots_; }
+  void Visit(Archive& ar) {
+    ar.Field("snapshots", snapshots_);
+    ar.Field("position", position_);
+    ar.Field("velocity", velocity_);
+    ar.Field("radius", radius_);
+    if (ar.loading() &&
+        (position_.size() != 3 * radius_.size() || velocity_.size() != position_.size()))
+      ar.Fail("near_wall: arrays of different lengths");
+  }
   const std::vector<double>& position() const { return position_; }  // flat M x 3, m
   const std::vector<double>& velocity() const { return velocity_; }  // flat M x 3, m/s
   const std::vector<double>& radius() const { return radius_; }      // M, m

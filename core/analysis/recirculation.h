@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/engine/archive.h"
 #include "core/engine/particles.h"
 
 namespace dem {
@@ -46,6 +47,20 @@ class RecirculationTracker {
   void Observe(const Particles& p, double t_s);
   Recirculation Result() const;
   int64_t observations() const { return observations_; }
+
+  // Per-particle state so far, for checkpoints.
+  void Visit(Archive& ar) {
+    ar.Field("observations", observations_);
+    ar.Field("in_layer", in_layer_);
+    ar.Field("last_entry_s", last_entry_s_);
+    ar.Field("exit_s", exit_s_);
+    ar.Field("interval_sum_s", interval_sum_s_);
+    ar.Field("intervals", intervals_);
+    const size_t n = in_layer_.size();
+    if (ar.loading() && (last_entry_s_.size() != n || exit_s_.size() != n ||
+                         interval_sum_s_.size() != n || intervals_.size() != n))
+      ar.Fail("recirculation: arrays of different lengths");
+  }
 
  private:
   double omega_;

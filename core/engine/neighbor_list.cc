@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include <omp.h>
 
@@ -67,6 +68,25 @@ const Vec3* FindHistory(const std::vector<uint32_t>& start, const std::vector<ui
   const auto it = std::lower_bound(first, last, j);
   if (it == last || *it != j) return nullptr;
   return &hist[static_cast<size_t>(it - cols.begin())];
+}
+
+void NeighborList::Visit(Archive& ar, size_t n) {
+  ar.Field("skin", skin_);
+  ar.Field("builds", builds_);
+  ar.Field("start", start_);
+  ar.Field("j", j_);
+  ar.Field("zeta", zeta_);
+  ar.Field("touching", touching_);
+  ar.Field("reach", reach_);
+  ar.Field("work", work_);
+  ar.Field("x_ref", x_ref_);
+  if (!ar.loading()) return;
+  const bool rows = start_.size() == n + 1 && reach_.size() == n + 1 && work_.size() == n + 1 &&
+                    x_ref_.size() == n && j_.size() == (n > 0 ? start_[n] : 0);
+  const bool history = keep_history_ ? zeta_.size() == j_.size() && touching_.size() == j_.size()
+                                     : zeta_.empty() && touching_.empty();
+  if (!rows || !history)
+    ar.Fail("neighbor_list: arrays inconsistent with " + std::to_string(n) + " particles");
 }
 
 void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previous_index,

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/engine/archive.h"
 #include "core/engine/particles.h"
 
 namespace dem {
@@ -90,6 +91,11 @@ class NeighborList {
   // Adds `extra[i]` units to row i's cost (wall contacts, which the same thread evaluates after its
   // pair rows) and recomputes work_.
   void AddRowWork(const std::vector<uint32_t>& extra);
+
+  // The list as built, with its histories and reference positions, for checkpoints: a restored
+  // list continues exactly where the saved one was (same pairs, same split, same next rebuild).
+  // `n`: the particle count, to check the sizes against.
+  void Visit(Archive& ar, size_t n);
 
  private:
   // The list of the last build, whose springs the new one inherits.

@@ -9,7 +9,9 @@
 #include <vector>
 
 #include <Eigen/Core>
+
 #include <Eigen/Geometry>  // cross products
+#include "core/engine/archive.h"
 
 namespace dem {
 
@@ -38,6 +40,24 @@ struct Particles {
 
   // Reorders every array so that new index k holds old particle order[k].
   void Permute(const std::vector<uint32_t>& order);
+
+  // Every array, forces included (the next half kick uses them), for checkpoints.
+  void Visit(Archive& ar) {
+    ar.Field("x", x);
+    ar.Field("v", v);
+    ar.Field("w", w);
+    ar.Field("f", f);
+    ar.Field("torque", torque);
+    ar.Field("radius", radius);
+    ar.Field("mass", mass);
+    ar.Field("inv_mass", inv_mass);
+    ar.Field("inv_inertia", inv_inertia);
+    ar.Field("id", id);
+    const size_t n = x.size();
+    for (size_t s : {v.size(), w.size(), f.size(), torque.size(), radius.size(), mass.size(),
+                     inv_mass.size(), inv_inertia.size(), id.size()})
+      if (s != n) ar.Fail("particles: arrays of different lengths");
+  }
 };
 
 // Copies `values` so that new[k] = values[order[k]].

@@ -12,8 +12,10 @@
 
 #include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
+#include "core/engine/archive.h"
 #include "core/engine/particles.h"
 #include "core/engine/rough_wall.h"
 #include "core/engine/walls.h"
@@ -51,6 +53,20 @@ class RoughWallContacts {
   template <bool kFriction>
   void AddForces(const ContactParams& params, double dt, double omega, double theta, size_t begin,
                  size_t end, Particles& p, double* max_overlap_ratio);
+
+  // The candidate pairs, their histories and reference positions, for checkpoints (the wall
+  // particles themselves are regenerated from the job's seed). `n`: the bed particle count.
+  void Visit(Archive& ar, size_t n) {
+    ar.Field("skin", skin_);
+    ar.Field("particles", particles_);
+    ar.Field("x_ref_tumbler", x_ref_tumbler_);
+    ar.Field("start", start_);
+    ar.Field("k", k_);
+    ar.Field("zeta", zeta_);
+    if (ar.loading() && (start_.size() != n + 1 || x_ref_tumbler_.size() != particles_.size() ||
+                         k_.size() != start_[n] || (keep_history_ && zeta_.size() != k_.size())))
+      ar.Fail("rough_wall_contacts: arrays inconsistent with " + std::to_string(n) + " particles");
+  }
 
   // Particles with at least one candidate wall particle.
   const std::vector<uint32_t>& particles() const { return particles_; }

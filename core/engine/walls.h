@@ -17,6 +17,7 @@
 #include <cmath>
 #include <vector>
 
+#include "core/engine/archive.h"
 #include "core/engine/contact_law.h"
 #include "core/engine/particles.h"
 
@@ -61,6 +62,12 @@ struct SmoothSphereWall {
   std::vector<uint32_t> candidates;
   std::vector<Vec3> zeta;  // per particle (index = particle index), tangential history
 
+  void Visit(Archive& ar) {
+    ar.Field("radius", radius);
+    ar.Field("candidates", candidates);
+    ar.Field("zeta", zeta);
+  }
+
   void SelectCandidates(const Particles& p, double skin) {
     candidates.clear();
     for (size_t i = 0; i < p.size(); ++i) {
@@ -96,6 +103,8 @@ struct PlaneWall {
   Vec3 point = Vec3::Zero();
   Vec3 normal = Vec3::UnitZ();  // unit, pointing into the region where particles live
   std::vector<Vec3> zeta;       // per particle
+
+  void Visit(Archive& ar) { ar.Field("zeta", zeta); }
 
   template <bool kFriction>
   void AddForces(const ContactParams& params, double dt, size_t begin, size_t end, Particles& p,

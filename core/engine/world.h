@@ -16,6 +16,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/engine/archive.h"
 #include "core/engine/force_compute.h"
 #include "core/engine/integrator.h"
 #include "core/engine/neighbor_list.h"
@@ -103,6 +104,13 @@ class World {
   // Pairs (i < j, current indices) whose spheres overlap, from the neighbour list (tests compare it
   // with a brute-force search).
   std::vector<std::pair<uint32_t, uint32_t>> TouchingPairs() const;
+
+  // The whole dynamic state (particles with their forces, neighbour list and histories, wall
+  // contacts, wall angle, time, step), for checkpoints. Restoring needs a World built for the
+  // same scene (same config, walls and particle count, as BuildScene makes it); it then continues
+  // the saved trajectory bit for bit at the same thread count, with no list rebuild in between.
+  // Only at a step boundary, never inside Step().
+  void Visit(Archive& ar);
 
  private:
   void Prepare();

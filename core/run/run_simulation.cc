@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <string>
 #include <utility>
 
 #include <omp.h>
@@ -98,7 +99,8 @@ void CopyFinalParticles(const Particles& p, RunOutput* out) {
 }
 
 // One job from its built scene to its output; the phases in the order RunSimulation calls them.
-class JobRun {
+// A resumed job skips the phases its checkpoint had finished and continues the one it was in.
+class JobRun : public RunState {
  public:
   JobRun(const SimConfig& config, RunObserver* observer, Scene scene)
       : config_(config),
@@ -113,12 +115,22 @@ class JobRun {
   }
 
   Status CheckNumerics();
+  Status Restore(Archive& ar);
   Status Settle();
   Status WarmUp();
   Status Sample();
   RunOutput Finish();
 
+  void Visit(Archive& ar) override;
+  RunPhase phase() const override { return driver_->phase(); }
+  int64_t step() const override { return world_.step_count(); }
+  double time() const override { return world_.time(); }
+
  private:
+  void SaveCheckpoint() {
+    if (observer_ != nullptr) observer_->OnCheckpoint(*this);
+  }
+
   const SimConfig& config_;
   RunObserver* observer_;
   Scene scene_;
@@ -142,12 +154,61 @@ Status JobRun::CheckNumerics() {
   if (Status r = guard_.CheckCollision(probe_, 0, 0.0); !r.ok()) return r;
   driver_.emplace(config_, observer_, &world_, &guard_);
   driver_->set_total_steps(settle_steps_ + warm_steps_ + sample_steps_);
+  driver_->set_checkpoint([this] { SaveCheckpoint(); });
   return Status::Ok();
+}
+
+Status JobRun::Restore(Archive& ar) {
+  Visit(ar);
+  if (!ar.ok()) return InvalidArgument("checkpoint: " + ar.error());
+  spdlog::info("dem job: resumed at step {} (t = {:.6g} s, phase {}, {} steps into it)",
+               world_.step_count(), world_.time(), static_cast<int>(driver_->phase()),
+               driver_->phase_steps());
+  return Status::Ok();
+}
+
+// The header says which job the checkpoint belongs to: a checkpoint of another scene or protocol
+// is refused field by field.
+void JobRun::Visit(Archive& ar) {
+  {
+    ArchiveGroup g(ar, "job");
+    for (auto [name, value] :
+         {std::pair<const char*, int64_t>{"bed_particles", scene_.bed_particles},
+          {"settle_steps", settle_steps_},
+          {"warm_steps", warm_steps_},
+          {"sample_steps", sample_steps_}}) {
+      int64_t saved = value;
+      ar.Field(name, saved);
+      if (ar.loading() && saved != value)
+        ar.Fail(std::string(name) + " = " + std::to_string(saved) + " in the checkpoint, " +
+                std::to_string(value) + " for this job");
+    }
+    double dt = config_.dt();
+    ar.Field("dt_s", dt);
+    if (ar.loading() && dt != config_.dt()) ar.Fail("dt differs from this job's");
+    ar.Field("settle_time_s", settle_time_);
+  }
+  if (!ar.ok()) return;
+  {
+    ArchiveGroup g(ar, "world");
+    world_.Visit(ar);
+  }
+  {
+    ArchiveGroup g(ar, "protocol");
+    driver_->Visit(ar);
+  }
+  if (!ar.ok() || driver_->phase() != RunPhase::kSampling) return;
+  ArchiveGroup g(ar, "sampling");
+  double window_start = analyzers_ ? analyzers_->window_start() : 0.0;
+  ar.Field("window_start_s", window_start);
+  if (ar.loading()) analyzers_.emplace(config_, sample_steps_, window_start);
+  analyzers_->Visit(ar);
 }
 
 // The bed starts at rest, so wait at least the free-fall time through the placement region before
 // testing for rest.
 Status JobRun::Settle() {
+  if (driver_->phase() > RunPhase::kSettling) return Status::Ok();  // resumed past it
   const double fall_time = std::sqrt(2.0 * scene_.region_height / kGravity);
   const double rest_energy = kRestFraction * SphereMass(config_.density, config_.d) * kGravity *
                              config_.d * static_cast<double>(scene_.bed_particles);
@@ -165,6 +226,11 @@ Status JobRun::Settle() {
 // The tumbler turns about +x: the wall at y > 0 moves up (Omega x r = w (0, -z, y)), so the bed
 // rises on the y > 0 side and the free surface flows from y > 0 to y < 0.
 Status JobRun::WarmUp() {
+  if (driver_->phase() > RunPhase::kWarmup) return Status::Ok();
+  if (driver_->phase() < RunPhase::kWarmup) {
+    driver_->BeginPhase(RunPhase::kWarmup);
+    SaveCheckpoint();
+  }
   world_.SetTumblerAngularVelocity(config_.omega());
   driver_->set_rotation_start(settle_time_);
   return driver_->Advance(
@@ -172,12 +238,17 @@ Status JobRun::WarmUp() {
 }
 
 Status JobRun::Sample() {
-  analyzers_.emplace(config_, sample_steps_, world_.time());
+  if (driver_->phase() < RunPhase::kSampling) {
+    driver_->BeginPhase(RunPhase::kSampling);
+    analyzers_.emplace(config_, sample_steps_, world_.time());
+    SaveCheckpoint();
+  }
   const Clock::time_point start = Clock::now();
   Status s = driver_->Advance(
       RunPhase::kSampling, sample_steps_, [&] { analyzers_->OnStep(world_); },
       [&](double ke) { analyzers_->OnCheck(world_, ke, observer_); }, [](double) { return false; });
   if (!s.ok()) return s;
+  SaveCheckpoint();  // the window complete: a resume from here only builds the result
   analyzers_->EmitLastFrame(world_, observer_);
   sample_wall_s_ = Seconds(start, Clock::now());
   driver_->Finish();
@@ -216,12 +287,15 @@ RunOutput JobRun::Finish() {
 
 }  // namespace
 
-StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer) {
+StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer, Archive* resume) {
   if (Status s = CheckConfig(config); !s.ok()) return s;
   StatusOr<Scene> scene = BuildScene(config, ChooseThreads(config));
   if (!scene.ok()) return scene.status();
   JobRun run(config, observer, std::move(*scene));
   if (Status s = run.CheckNumerics(); !s.ok()) return s;
+  if (resume != nullptr) {
+    if (Status s = run.Restore(*resume); !s.ok()) return s;
+  }
   if (Status s = run.Settle(); !s.ok()) return s;
   if (Status s = run.WarmUp(); !s.ok()) return s;
   if (Status s = run.Sample(); !s.ok()) return s;

@@ -9,6 +9,7 @@
 #include "common/status.h"
 #include "core/analysis/mean_fields.h"
 #include "core/analysis/observables.h"
+#include "core/engine/archive.h"
 #include "core/scene/sim_config.h"
 
 namespace dem {
@@ -27,6 +28,19 @@ struct RunProgress {
   double revolutions = 0.0;        // since rotation started
 };
 
+// The complete state of a running job at a guard-check boundary (the World, the protocol's
+// position and counters, every analyzer's sums), as a checkpoint writer sees it: Visit it with a
+// saving Archive (core/engine/archive.h). Passing a restoring Archive with the same fields to
+// RunSimulation continues the job bit for bit (docs/checkpoints.md).
+class RunState {
+ public:
+  virtual ~RunState() = default;
+  virtual void Visit(Archive& ar) = 0;
+  virtual RunPhase phase() const = 0;
+  virtual int64_t step() const = 0;
+  virtual double time() const = 0;
+};
+
 // Implemented by the caller; called on the simulating thread.
 class RunObserver {
  public:
@@ -34,8 +48,14 @@ class RunObserver {
   // About once per wall-clock second (and at each phase change).
   virtual void OnProgress(const RunProgress& progress) = 0;
   virtual void OnFrame(const FieldFrame& frame) {}
-  // Polled every guard interval (a few hundred steps); true stops the run with kCancelled.
+  // Polled every guard interval (a few hundred steps), after CheckpointDue; true stops the run
+  // with kCancelled.
   virtual bool StopRequested() { return false; }
+  // Polled every guard interval; true has OnCheckpoint called at once.
+  virtual bool CheckpointDue() { return false; }
+  // The job's state to save: after CheckpointDue() returned true, at each phase change, and once
+  // the sampling is complete (before the result is built). Nothing has to be saved.
+  virtual void OnCheckpoint(RunState& state) {}
 };
 
 struct RunOutput {
@@ -74,6 +94,10 @@ struct RunOutput {
 // Runs the whole job. Errors: kCancelled when the observer asked to stop; kAborted when a stability
 // guard fired (the message names the cause and the step); kInvalidArgument only for a config that
 // bypassed validation.
-StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer);
+// `resume`, if given, is a restoring Archive over a checkpoint of this same config (as
+// OnCheckpoint saved it): the run continues from there. Errors as above, and kInvalidArgument
+// when the checkpoint does not fit the config or is damaged (its message says which field).
+StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer,
+                                  Archive* resume = nullptr);
 
 }  // namespace dem

@@ -93,4 +93,30 @@ void SamplingAnalyzers::Collect(const World& world, RunOutput* out) const {
   }
 }
 
+void SamplingAnalyzers::Visit(Archive& ar) {
+  ar.Field("near_wall_every", near_wall_every_);
+  ar.Field("check_index", check_index_);
+  ar.Field("sampled", sampled_);
+  ar.Field("next_frame_s", next_frame_);
+  ar.Field("last_frame_end_s", last_frame_end_);
+  ar.Field("kinetic_energy_sum_J", ke_sum_);
+  ar.Field("kinetic_energy_count", ke_count_);
+  if (fields_) {
+    ArchiveGroup g(ar, "mean_fields");
+    fields_->Visit(ar);
+  }
+  if (recirculation_) {
+    ArchiveGroup g(ar, "recirculation");
+    recirculation_->Visit(ar);
+  }
+  if (band_) {
+    ArchiveGroup g(ar, "band");
+    band_->Visit(ar);
+  }
+  if (near_wall_) {
+    ArchiveGroup g(ar, "near_wall");
+    near_wall_->Visit(ar);
+  }
+}
+
 }  // namespace dem

@@ -30,6 +30,10 @@ class SamplingAnalyzers {
   // /fields, /summary observables, /trajectories, /topography, /profiles, recirculation, /band.
   void Collect(const World& world, RunOutput* out) const;
 
+  double window_start() const { return window_start_; }
+  // Every analyzer's sums and the counters, for checkpoints.
+  void Visit(Archive& ar);
+
   // Mean of the kinetic energy at the guard checks of the window; `fallback` if there was none.
   double MeanKineticEnergy(double fallback) const {
     return ke_count_ > 0 ? ke_sum_ / static_cast<double>(ke_count_) : fallback;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <string>
 
 namespace dem {
 namespace {
@@ -26,13 +27,33 @@ Status StepDriver::CheckInterval() {
   max_centre_radius_ = std::max(max_centre_radius_, MaxCentreRadius(world_->particles()));
   if (phase_ != RunPhase::kSettling)
     max_rotating_energy_ = std::max(max_rotating_energy_, kinetic_energy_);
-  if (observer_ != nullptr && observer_->StopRequested()) {
-    std::ostringstream m;
-    m << "stopped on request at step " << world_->step_count() << " (t = " << world_->time()
-      << " s)";
-    return Cancelled(m.str());
-  }
   return Status::Ok();
+}
+
+Status StepDriver::PollStop() const {
+  if (observer_ == nullptr || !observer_->StopRequested()) return Status::Ok();
+  std::ostringstream m;
+  m << "stopped on request at step " << world_->step_count() << " (t = " << world_->time() << " s)";
+  return Cancelled(m.str());
+}
+
+void StepDriver::Visit(Archive& ar) {
+  int phase = static_cast<int>(phase_);
+  ar.Field("phase", phase);
+  phase_ = static_cast<RunPhase>(phase);
+  ar.Field("phase_steps", taken_);
+  ar.Field("total_steps", total_steps_);
+  ar.Field("rotation_start_s", rotation_start_);
+  ar.Field("kinetic_energy_J", kinetic_energy_);
+  ar.Field("interval_overlap_ratio", interval_overlap_);
+  ar.Field("max_overlap_ratio", max_overlap_);
+  ar.Field("max_centre_radius_m", max_centre_radius_);
+  ar.Field("max_rotating_energy_J", max_rotating_energy_);
+  if (!ar.loading()) return;
+  if (phase < static_cast<int>(RunPhase::kSettling) ||
+      phase > static_cast<int>(RunPhase::kSampling))
+    ar.Fail("run: phase " + std::to_string(phase) + " is not 1, 2 or 3");
+  last_report_step_ = world_->step_count();
 }
 
 void StepDriver::Finish() {

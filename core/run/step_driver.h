@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 
 #include "common/status.h"
 #include "core/engine/world.h"
@@ -36,13 +37,17 @@ class StepDriver {
 
   // Runs up to `max_steps` steps of `phase`, calling `each_step()` after every step and
   // `each_check(kinetic_energy)` after every guard check; stops early when `done(kinetic_energy)`
-  // returns true at a check. Errors: kAborted from a guard, kCancelled on a stop request.
+  // returns true at a check. After each check (the only moments a job can be saved and resumed
+  // exactly) a due checkpoint is taken, then the stop request polled. A phase that a resumed job
+  // was saved in continues from the saved step. Errors: kAborted from a guard, kCancelled on a
+  // stop request.
   template <class EachStep, class EachCheck, class Done>
   Status Advance(RunPhase phase, int64_t max_steps, EachStep&& each_step, EachCheck&& each_check,
                  Done&& done) {
+    int64_t taken = phase == phase_ ? taken_ : 0;
     phase_ = phase;
+    taken_ = taken;
     Report(true);
-    int64_t taken = 0;
     while (taken < max_steps) {
       const int64_t chunk = std::min<int64_t>(kGuardInterval, max_steps - taken);
       for (int64_t s = 0; s < chunk; ++s) {
@@ -54,9 +59,25 @@ class StepDriver {
       each_check(kinetic_energy_);
       Report(false);
       if (done(kinetic_energy_)) break;
+      taken_ = taken;
+      if (observer_ != nullptr && observer_->CheckpointDue() && checkpoint_) checkpoint_();
+      if (Status s = PollStop(); !s.ok()) return s;
     }
     return Status::Ok();
   }
+
+  // Called when a checkpoint is due (the run protocol saves its whole state there).
+  void set_checkpoint(std::function<void()> checkpoint) { checkpoint_ = std::move(checkpoint); }
+  // Enters `phase` at its start (the phases call Advance once each, so a new phase starts at 0).
+  void BeginPhase(RunPhase phase) {
+    phase_ = phase;
+    taken_ = 0;
+  }
+  RunPhase phase() const { return phase_; }
+  int64_t phase_steps() const { return taken_; }
+  // The counters, extremes and the position in the current phase, for checkpoints. After a
+  // restore the progress rate counts from the restored step.
+  void Visit(Archive& ar);
 
   // A last report when the run is complete (step == total_steps).
   void Finish();
@@ -69,8 +90,9 @@ class StepDriver {
   double elapsed() const { return Seconds(start_, Clock::now()); }
 
  private:
-  // The end of a guard interval: overlaps, kinetic energy, guards, extremes, the stop request.
+  // The end of a guard interval: overlaps, kinetic energy, guards, extremes.
   Status CheckInterval();
+  Status PollStop() const;
   void Report(bool force);
 
   const SimConfig& config_;
@@ -81,6 +103,8 @@ class StepDriver {
   int64_t last_report_step_ = 0;
   int64_t total_steps_ = 0;
   RunPhase phase_ = RunPhase::kSettling;
+  int64_t taken_ = 0;  // steps of phase_ done
+  std::function<void()> checkpoint_;
   double rotation_start_ = 0.0;
   double kinetic_energy_ = 0.0;
   double interval_overlap_ = 0.0;
