@@ -204,6 +204,10 @@ std::string FormatJobSummary(const Job& job) {
   if (job.started_unix_s() > 0) row("started", FormatUnixTime(job.started_unix_s()));
   if (job.finished_unix_s() > 0) row("finished", FormatUnixTime(job.finished_unix_s()));
   if (job.attempts() > 1) row("attempts", std::to_string(job.attempts()));
+  if (job.resumes() > 0) row("resumes", std::to_string(job.resumes()) + " (from its checkpoint)");
+  if (job.checkpoint_step() > 0)
+    row("checkpoint", Printf("step %lld, t = %.4g s", static_cast<long long>(job.checkpoint_step()),
+                             job.checkpoint_time_s()));
   return out;
 }
 

@@ -1,5 +1,7 @@
 #include "server/checkpoint_file.h"
 
+#include "server/failpoint.h"
+
 #include <fcntl.h>
 #include <hdf5.h>
 #include <unistd.h>
@@ -205,6 +207,7 @@ Status WriteFile(const std::string& tmp, const CheckpointHeader& header, RunStat
   const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (file < 0) return Internal(Errno("cannot create", tmp));
   Status s = WriteHeader(file, header);
+  Failpoint("checkpoint-write");  // the file half written
   if (s.ok()) {
     const hid_t root = H5Gcreate2(file, "state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
     Writer writer(root);
@@ -246,19 +249,18 @@ StatusOr<std::unique_ptr<CheckpointReader>> CheckpointReader::Open(const std::st
   int64_t complete = 0, version = 0;
   std::string format;
   const hid_t g = H5Gopen2(r->file_, "checkpoint", H5P_DEFAULT);
-  const bool header_ok =
-      g >= 0 && ReadStringAttr(g, "format", &format) && format == kFormat &&
-      ReadScalarAttr(g, "format_version", H5T_NATIVE_INT64, &version) &&
-      ReadStringAttr(g, "job_id", &r->header_.job_id) &&
-      ReadStringAttr(g, "spec_json", &r->header_.spec_json) &&
-      ReadStringAttr(g, "spec_sha256", &r->header_.spec_sha256) &&
-      ReadStringAttr(g, "version", &r->header_.version) &&
-      ReadStringAttr(g, "written_utc", &r->header_.written_utc) &&
-      ReadScalarAttr(g, "threads", H5T_NATIVE_INT64, &r->header_.threads) &&
-      ReadScalarAttr(g, "resumes", H5T_NATIVE_INT64, &r->header_.resumes) &&
-      ReadScalarAttr(g, "step", H5T_NATIVE_INT64, &r->header_.step) &&
-      ReadScalarAttr(g, "phase", H5T_NATIVE_INT64, &r->header_.phase) &&
-      ReadScalarAttr(g, "time_s", H5T_NATIVE_DOUBLE, &r->header_.time_s);
+  const bool header_ok = g >= 0 && ReadStringAttr(g, "format", &format) && format == kFormat &&
+                         ReadScalarAttr(g, "format_version", H5T_NATIVE_INT64, &version) &&
+                         ReadStringAttr(g, "job_id", &r->header_.job_id) &&
+                         ReadStringAttr(g, "spec_json", &r->header_.spec_json) &&
+                         ReadStringAttr(g, "spec_sha256", &r->header_.spec_sha256) &&
+                         ReadStringAttr(g, "version", &r->header_.version) &&
+                         ReadStringAttr(g, "written_utc", &r->header_.written_utc) &&
+                         ReadScalarAttr(g, "threads", H5T_NATIVE_INT64, &r->header_.threads) &&
+                         ReadScalarAttr(g, "resumes", H5T_NATIVE_INT64, &r->header_.resumes) &&
+                         ReadScalarAttr(g, "step", H5T_NATIVE_INT64, &r->header_.step) &&
+                         ReadScalarAttr(g, "phase", H5T_NATIVE_INT64, &r->header_.phase) &&
+                         ReadScalarAttr(g, "time_s", H5T_NATIVE_DOUBLE, &r->header_.time_s);
   if (g >= 0) H5Gclose(g);
   if (!header_ok) return InvalidArgument(path + ": no valid /checkpoint header (not a checkpoint)");
   if (version != kFormatVersion)

@@ -20,8 +20,8 @@ struct CheckpointHeader {
   std::string spec_json;    // the effective spec, every default filled in
   std::string spec_sha256;  // of spec_json
   int64_t threads = 0;
-  int64_t resumes = 0;      // resumes of the job before this checkpoint was written
-  int64_t step = 0;         // the state's step, phase and simulated time, for listings
+  int64_t resumes = 0;  // resumes of the job before this checkpoint was written
+  int64_t step = 0;     // the state's step, phase and simulated time, for listings
   int64_t phase = 0;
   double time_s = 0.0;
   std::string version;      // demd's VersionLine

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 
 #include <spdlog/spdlog.h>
 
 #include "core/run/run_simulation.h"
+#include "server/failpoint.h"
+#include "server/job_checkpointer.h"
 #include "server/job_runner.h"
 
 namespace dem {
@@ -31,7 +34,8 @@ struct JobQueue::Entry {
 // Bridges the engine's callbacks (on the worker thread) to the job's event log.
 class JobQueue::Observer : public RunObserver {
  public:
-  Observer(JobQueue* queue, Entry* entry) : queue_(queue), entry_(entry) {}
+  Observer(JobQueue* queue, Entry* entry, JobCheckpointer* checkpointer)
+      : queue_(queue), entry_(entry), checkpointer_(checkpointer) {}
 
   void OnProgress(const RunProgress& p) override {
     v1::JobEvent ev;
@@ -85,18 +89,37 @@ class JobQueue::Observer : public RunObserver {
            queue_->interrupt_.load(std::memory_order_relaxed);
   }
 
+  bool CheckpointDue() override { return checkpointer_->Due(); }
+  // A shutdown saves the job at the step it reached, so that the next server resumes it there.
+  bool DrainRequested() override {
+    return queue_->interrupt_.load(std::memory_order_relaxed) &&
+           !entry_->cancel_requested.load(std::memory_order_relaxed);
+  }
+
+  void OnCheckpoint(RunState& state) override {
+    checkpointer_->Save(state);
+    std::lock_guard<std::mutex> lock(queue_->mu_);
+    entry_->job.set_checkpoint_step(checkpointer_->last_step());
+    entry_->job.set_checkpoint_time_s(checkpointer_->last_time_s());
+  }
+
  private:
   JobQueue* queue_;
   Entry* entry_;
+  JobCheckpointer* checkpointer_;
 };
 
 StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
   std::error_code ec;
-  std::filesystem::create_directories(std::filesystem::path(options.data_dir) / "results", ec);
-  if (ec) return Internal("cannot create data dir " + options.data_dir + ": " + ec.message());
+  for (const char* dir : {"results", "checkpoints"}) {
+    std::filesystem::create_directories(std::filesystem::path(options.data_dir) / dir, ec);
+    if (ec) return Internal("cannot create data dir " + options.data_dir + ": " + ec.message());
+  }
   auto store = JobStore::Open((std::filesystem::path(options.data_dir) / "jobs.db").string());
   if (!store.ok()) return store.status();
   std::unique_ptr<JobQueue> q(new JobQueue(std::move(options), std::move(*store)));
+  q->RemoveLeftovers();
+  if (Status s = q->store_->ReserveIdsThrough(q->LargestIdOnDisk()); !s.ok()) return s;
 
   auto jobs = q->store_->LoadAll();
   if (!jobs.ok()) return jobs.status();
@@ -115,6 +138,7 @@ StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
     }
     if (job.state() == v1::JOB_STATE_RUNNING || job.state() == v1::JOB_STATE_QUEUED) {
       job.set_state(v1::JOB_STATE_QUEUED);
+      job.clear_progress();  // the last attempt's; the next one reports its own
       q->pending_.push_back(job.id());
       ++requeued;
       (void)q->store_->Update(job);
@@ -160,6 +184,40 @@ void JobQueue::Shutdown() {
 
 std::string JobQueue::ResultPath(const std::string& id) const {
   return (std::filesystem::path(options_.data_dir) / "results" / (id + ".h5")).string();
+}
+
+int64_t JobQueue::LargestIdOnDisk() const {
+  namespace fs = std::filesystem;
+  int64_t largest = 0;
+  for (const char* dir : {"results", "checkpoints"}) {
+    std::error_code ec;
+    for (const fs::directory_entry& e :
+         fs::directory_iterator(fs::path(options_.data_dir) / dir, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name.rfind("j-", 0) != 0) continue;
+      largest = std::max<int64_t>(largest, std::atoll(name.c_str() + 2));
+    }
+  }
+  return largest;
+}
+
+void JobQueue::RemoveLeftovers() const {
+  namespace fs = std::filesystem;
+  for (const char* dir : {"results", "checkpoints"}) {
+    std::error_code ec;
+    for (const fs::directory_entry& e :
+         fs::directory_iterator(fs::path(options_.data_dir) / dir, ec)) {
+      const std::string ext = e.path().extension().string();
+      if (ext != ".partial" && ext != ".tmp") continue;
+      std::error_code rm;
+      fs::remove(e.path(), rm);
+      spdlog::info("removed {} (left by an interrupted write)", e.path().string());
+    }
+  }
+}
+
+std::string JobQueue::CheckpointPath(const std::string& id) const {
+  return (std::filesystem::path(options_.data_dir) / "checkpoints" / (id + ".h5")).string();
 }
 
 void JobQueue::PushEvent(Entry& entry, v1::JobEvent event) {
@@ -319,9 +377,40 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
   const std::string id = entry->job.id();
   spdlog::info("job {} started (attempt {}, {} threads)", id, entry->job.attempts(),
                entry->config.threads);
-  Observer observer(this, entry.get());
+  JobCheckpointer checkpointer(CheckpointPath(id), options_.checkpoint_interval_s, id,
+                               entry->job.spec(), entry->config);
+  std::unique_ptr<CheckpointReader> resume = checkpointer.OpenForResume();
+  if (resume) {
+    std::lock_guard<std::mutex> lock(mu_);
+    entry->job.set_resumes(static_cast<int32_t>(checkpointer.resumes()));
+    entry->job.set_checkpoint_step(checkpointer.last_step());
+    entry->job.set_checkpoint_time_s(checkpointer.last_time_s());
+    v1::JobEvent ev;
+    ev.set_state(v1::JOB_STATE_RUNNING);
+    ev.set_message("resumed from checkpoint at step " + std::to_string(checkpointer.last_step()) +
+                   " (t = " + std::to_string(checkpointer.last_time_s()) + " s; resume " +
+                   std::to_string(checkpointer.resumes()) + ")");
+    PushEvent(*entry, std::move(ev));
+    (void)store_->Update(entry->job);
+    spdlog::info("job {}: {}", id, entry->events.back().message());
+  }
+  Failpoint("job-started");  // RUNNING, nothing computed or saved yet
+  Observer observer(this, entry.get(), &checkpointer);
   const std::string path = ResultPath(id);
-  StatusOr<ResultFileInfo> info = RunJobToFile(entry->job.spec(), entry->config, path, &observer);
+  auto writing = [&] {
+    v1::JobEvent ev;
+    std::lock_guard<std::mutex> lock(mu_);
+    v1::Progress* p = entry->job.mutable_progress();
+    p->set_phase(v1::PHASE_WRITING);
+    *ev.mutable_progress() = *p;
+    PushEvent(*entry, std::move(ev));
+  };
+  StatusOr<ResultFileInfo> info =
+      RunJobToFile(entry->job.spec(), entry->config, path, &observer, resume.get(), writing);
+  resume.reset();
+  const bool interrupted = !info.ok() && info.status().code() == StatusCode::kCancelled &&
+                           !entry->cancel_requested && interrupt_;
+  if (!interrupted) checkpointer.Remove();
 
   std::lock_guard<std::mutex> lock(mu_);
   if (info.ok()) {
@@ -331,10 +420,12 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
     entry->job.set_wall_particle_count(info->wall_particle_count);
     SetState(*entry, v1::JOB_STATE_SUCCEEDED, "");
     spdlog::info("job {} succeeded", id);
-  } else if (info.status().code() == StatusCode::kCancelled && !entry->cancel_requested &&
-             interrupt_) {
-    // Server shutdown: leave it RUNNING in the store so that the next server runs it again.
-    spdlog::warn("job {} interrupted by shutdown; it will run again at restart", id);
+  } else if (interrupted) {
+    // Server shutdown: leave it RUNNING in the store so that the next server resumes it from the
+    // checkpoint just written.
+    (void)store_->Update(entry->job);
+    spdlog::warn("job {} interrupted by shutdown at step {}; it resumes from there at restart", id,
+                 checkpointer.last_step());
   } else if (info.status().code() == StatusCode::kCancelled) {
     SetState(*entry, v1::JOB_STATE_CANCELLED, "cancelled while running");
     spdlog::info("job {} cancelled", id);

@@ -28,6 +28,9 @@ struct JobQueueOptions {
   int workers = 1;
   ServerLimits limits;  // hardware_threads is the per-job share of the cores
   size_t max_events_per_job = 4096;
+  // Wall time between checkpoints of a running job (DATA_DIR/checkpoints/ID.h5); each phase
+  // change and a shutdown also write one.
+  double checkpoint_interval_s = 600.0;
 };
 
 class JobQueue {
@@ -77,6 +80,12 @@ class JobQueue {
   // Moves a job to `state`, persists it and emits the state event. Requires mu_.
   void SetState(Entry& entry, v1::JobState state, const std::string& message);
   std::string ResultPath(const std::string& id) const;
+  std::string CheckpointPath(const std::string& id) const;
+  // At start, before any worker: what a killed write left behind (results/*.partial,
+  // checkpoints/*.tmp). No file of a complete result or checkpoint has either suffix.
+  void RemoveLeftovers() const;
+  // The largest job number of a file in results/ or checkpoints/ (0: none).
+  int64_t LargestIdOnDisk() const;
 
   JobQueueOptions options_;
   std::unique_ptr<JobStore> store_;

@@ -1,5 +1,10 @@
 #include "server/job_runner.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 
 #include <spdlog/spdlog.h>
@@ -10,10 +15,22 @@
 
 namespace dem {
 
+Status CheckWritable(const std::string& path) {
+  const std::string probe = path + ".partial";
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) return Internal("cannot write " + path + ": " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return Status::Ok();
+}
+
 StatusOr<ResultFileInfo> RunJobToFile(const v1::JobSpec& spec, const SimConfig& config,
-                                      const std::string& out_path, RunObserver* observer) {
-  StatusOr<RunOutput> out = RunSimulation(config, observer);
+                                      const std::string& out_path, RunObserver* observer,
+                                      Archive* resume, const std::function<void()>& writing) {
+  if (Status s = CheckWritable(out_path); !s.ok()) return s;
+  StatusOr<RunOutput> out = RunSimulation(config, observer, resume);
   if (!out.ok()) return out.status();
+  if (writing) writing();
   Status written = WriteResultFile(out_path, EffectiveSpec(config, spec), config, *out);
   if (!written.ok()) return written;
   StatusOr<std::string> sha = Sha256HexOfFile(out_path);

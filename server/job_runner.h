@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "common/status.h"
@@ -19,7 +20,15 @@ struct ResultFileInfo {
   int64_t wall_particle_count = 0;
 };
 
+// Checks first that `out_path` can be written (an unwritable place fails the job before any
+// computation, naming the path and the cause). `resume`: a checkpoint of this job to continue
+// from (RunSimulation), or null. `writing` is called when the result write begins.
 StatusOr<ResultFileInfo> RunJobToFile(const v1::JobSpec& spec, const SimConfig& config,
-                                      const std::string& out_path, RunObserver* observer);
+                                      const std::string& out_path, RunObserver* observer,
+                                      Archive* resume = nullptr,
+                                      const std::function<void()>& writing = {});
+
+// Whether a file can be created at `path` (tried with `path`.partial, then removed).
+Status CheckWritable(const std::string& path);
 
 }  // namespace dem

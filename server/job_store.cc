@@ -58,6 +58,14 @@ Status JobStore::Exec(const char* sql) {
 
 Status JobStore::Insert(v1::Job* job) {
   std::lock_guard<std::mutex> lock(mu_);
+  // One transaction: a crash between the row and its id must not leave a job without an id.
+  if (Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
+  Status s = InsertLocked(job);
+  if (Status end = Exec(s.ok() ? "COMMIT;" : "ROLLBACK;"); s.ok() && !end.ok()) return end;
+  return s;
+}
+
+Status JobStore::InsertLocked(v1::Job* job) {
   {
     Stmt st;
     sqlite3_prepare_v2(db_, "INSERT INTO jobs(state, job) VALUES(?, x'')", -1, &st.s, nullptr);
@@ -92,6 +100,17 @@ Status JobStore::Update(const v1::Job& job) {
   return Status::Ok();
 }
 
+Status JobStore::ReserveIdsThrough(int64_t n) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const std::string v = std::to_string(n);
+  const std::string sql =
+      "INSERT INTO sqlite_sequence(name, seq) SELECT 'jobs', 0 WHERE NOT EXISTS "
+      "(SELECT 1 FROM sqlite_sequence WHERE name = 'jobs'); "
+      "UPDATE sqlite_sequence SET seq = " +
+      v + " WHERE name = 'jobs' AND seq < " + v + ";";
+  return Exec(sql.c_str());
+}
+
 StatusOr<std::vector<v1::Job>> JobStore::LoadAll() {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt st;
@@ -103,6 +122,7 @@ StatusOr<std::vector<v1::Job>> JobStore::LoadAll() {
     const void* data = sqlite3_column_blob(st.s, 0);
     const int size = sqlite3_column_bytes(st.s, 0);
     if (!job.ParseFromArray(data, size)) return Internal("job store: corrupt record");
+    if (job.id().empty()) continue;  // never acknowledged: older demd crashed inside Insert
     jobs.push_back(std::move(job));
   }
   if (rc != SQLITE_DONE) return Internal(std::string("job store load: ") + sqlite3_errmsg(db_));

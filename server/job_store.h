@@ -26,12 +26,16 @@ class JobStore {
   Status Insert(v1::Job* job);
   // Replaces the stored record of an existing job.
   Status Update(const v1::Job& job);
-  // Every job, oldest first.
+  // Ids after this store's start at j-(n+1) or later, so that a new jobs.db next to older
+  // results never hands out a used id.
+  Status ReserveIdsThrough(int64_t n);
+  // Every job, oldest first (records without an id, which no client ever saw, are skipped).
   StatusOr<std::vector<v1::Job>> LoadAll();
 
  private:
   explicit JobStore(sqlite3* db) : db_(db) {}
   Status Exec(const char* sql);
+  Status InsertLocked(v1::Job* job);
 
   std::mutex mu_;
   sqlite3* db_;

@@ -18,6 +18,8 @@
 
 #include "common/version.h"
 #include "server/dem_service.h"
+#include "server/foreground_run.h"
+#include "server/job_checkpointer.h"
 #include "server/job_queue.h"
 #include "server/job_runner.h"
 #include "server/spec_validation.h"
@@ -26,66 +28,9 @@ namespace {
 
 int HardwareThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
-// Logs progress of a foreground run once per engine report.
-class ConsoleObserver : public dem::RunObserver {
- public:
-  void OnProgress(const dem::RunProgress& p) override {
-    static const char* kPhase[] = {"?", "settling", "warmup", "sampling"};
-    spdlog::info(
-        "{:9} step {}/{} t={:.4f}s rev={:.3f} {:.3g} particle-steps/s KE={:.3e} J overlap={:.4f}",
-        kPhase[static_cast<int>(p.phase)], p.step, p.total_steps, p.simulated_time_s, p.revolutions,
-        p.particle_steps_per_second, p.kinetic_energy_j, p.max_overlap_ratio);
-  }
-  void OnFrame(const dem::FieldFrame& f) override {
-    spdlog::info(
-        "frame: window [{:.3f}, {:.3f}] s, {} samples, angle {:.2f} deg, flowing layer "
-        "{:.4f} m, surface speed {:.3f} m/s",
-        f.window_start_s, f.window_end_s, f.samples, f.angle_of_repose_deg,
-        f.flowing_layer_thickness_m, f.surface_speed_m_s);
-  }
-};
-
-int RunForeground(const std::string& spec_path, const std::string& out_path, int threads,
-                  bool unchecked_fidelity, int64_t max_particles, int64_t max_wall_particles) {
-  std::ifstream in(spec_path);
-  if (!in) {
-    std::fprintf(stderr, "demd run: cannot read %s\n", spec_path.c_str());
-    return 2;
-  }
-  std::stringstream text;
-  text << in.rdbuf();
-  dem::v1::JobSpec spec;
-  auto parsed = google::protobuf::util::JsonStringToMessage(text.str(), &spec);
-  if (!parsed.ok()) {
-    std::fprintf(stderr, "demd run: %s is not a JobSpec in protobuf JSON: %s\n", spec_path.c_str(),
-                 parsed.ToString().c_str());
-    return 2;
-  }
-  if (threads > 0) spec.set_threads(threads);
-  dem::ServerLimits limits;
-  limits.hardware_threads = HardwareThreads();
-  limits.max_bed_particles = max_particles;
-  limits.max_wall_particles = max_wall_particles;
-  limits.check_fidelity = !unchecked_fidelity;
-  auto config = dem::SpecToConfig(spec, limits);
-  if (!config.ok()) {
-    std::fprintf(stderr, "demd run: invalid spec: %s\n", config.status().message().c_str());
-    return 2;
-  }
-  if (unchecked_fidelity) config->min_steps_per_contact = 1.0;  // the runtime guards still watch
-  ConsoleObserver observer;
-  auto info = dem::RunJobToFile(spec, *config, out_path, &observer);
-  if (!info.ok()) {
-    std::fprintf(stderr, "demd run: job failed: %s\n", info.status().message().c_str());
-    return 1;
-  }
-  std::printf("%s %lld bytes sha256 %s\n", out_path.c_str(),
-              static_cast<long long>(info->size_bytes), info->sha256.c_str());
-  return 0;
-}
-
 int Serve(const std::string& listen, const std::string& data_dir, int workers,
-          int64_t max_particles, int64_t max_wall_particles, const std::string& port_file) {
+          int64_t max_particles, int64_t max_wall_particles, const std::string& port_file,
+          double checkpoint_interval_s) {
   // Block the stop signals in every thread; the main thread waits for them with sigwait below.
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
@@ -96,6 +41,7 @@ int Serve(const std::string& listen, const std::string& data_dir, int workers,
   dem::JobQueueOptions options;
   options.data_dir = data_dir;
   options.workers = workers;
+  options.checkpoint_interval_s = checkpoint_interval_s;
   options.limits.max_bed_particles = max_particles;
   options.limits.max_wall_particles = max_wall_particles;
   // Each job's default share of the cores, so that N workers never oversubscribe them.
@@ -130,8 +76,15 @@ int Serve(const std::string& listen, const std::string& data_dir, int workers,
 
   int sig = 0;
   sigwait(&stop_signals, &sig);
-  spdlog::info("signal {}: shutting down", sig);
-  (*queue)->Shutdown();  // first, so that watchers see the server going away
+  spdlog::info("signal {}: draining (running jobs are checkpointed, new ones refused)", sig);
+  // Health first, so that load balancers and scripts stop sending; then the queue refuses
+  // submissions (UNAVAILABLE), checkpoints each running job at its current step and stops.
+  server->GetHealthCheckService()->SetServingStatus(false);
+  const auto drain_start = std::chrono::steady_clock::now();
+  (*queue)->Shutdown();  // before the server, so that watchers see the server going away
+  spdlog::info(
+      "drained in {:.2f} s",
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - drain_start).count());
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   spdlog::info("demd stopped");
   return 0;
@@ -172,25 +125,48 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   serve->add_option("--port-file", port_file, "Write the bound port to this file once listening");
 
+  std::string serve_interval = "10min";
+  serve
+      ->add_option("--checkpoint-interval", serve_interval,
+                   "Wall time between checkpoints of a running job (e.g. 30s, 10min, 2h)")
+      ->capture_default_str();
+
   CLI::App* run = app.add_subcommand("run", "Run one job in the foreground, no network");
-  std::string spec_path, out_path = "result.h5";
-  int threads = 0;
-  run->add_option("--spec", spec_path, "JobSpec in protobuf JSON")->required();
-  run->add_option("--out", out_path, "HDF5 result to write")->capture_default_str();
-  run->add_option("--threads", threads, "Threads (0 = the spec's, else all cores)");
+  run->footer(
+      "Exit codes: 0 result written; 1 job failed; 2 bad spec, flag or unusable checkpoint;\n"
+      "3 stopped by SIGTERM/SIGINT without --checkpoint; 75 stopped by SIGTERM/SIGINT and\n"
+      "checkpointed: run the same command again to resume.");
+  dem::ForegroundOptions fg;
+  std::string run_interval = "10min";
+  run->add_option("--spec", fg.spec_path, "JobSpec in protobuf JSON")->required();
+  run->add_option("--out", fg.out_path, "HDF5 result to write")->capture_default_str();
+  run->add_option("--threads", fg.threads, "Threads (0 = the spec's, else all cores)");
   // The same limits as the server's by default, so that a spec runs here exactly when it would be
   // accepted there.
-  run->add_option("--max-particles", max_particles, "Largest bed particle count accepted")
+  run->add_option("--max-particles", fg.max_particles, "Largest bed particle count accepted")
       ->capture_default_str();
-  run->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")
+  run->add_option("--max-wall-particles", fg.max_wall_particles,
+                  "Largest rough-wall particle count accepted")
       ->capture_default_str();
-  bool unchecked_fidelity = false;
-  run->add_flag("--unchecked-fidelity", unchecked_fidelity,
+  run->add_option("--checkpoint", fg.checkpoint_path,
+                  "Checkpoint file: resumed from when it exists, written every interval, at each "
+                  "phase change and on SIGTERM/SIGINT (then exit 75)");
+  run->add_option("--checkpoint-interval", run_interval,
+                  "Wall time between checkpoints (e.g. 30s, 10min, 2h)")
+      ->capture_default_str();
+  run->add_flag("--unchecked-fidelity", fg.unchecked_fidelity,
                 "Benchmarks only: run a collision time or dt_fraction that submission would refuse "
                 "as unstable (bench/stability_sweep.py); the runtime guards still stop it");
 
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
-  if (*serve) return Serve(listen, data_dir, workers, max_particles, max_wall, port_file);
-  return RunForeground(spec_path, out_path, threads, unchecked_fidelity, max_particles, max_wall);
+  auto interval = dem::ParseDurationSeconds(*serve ? serve_interval : run_interval);
+  if (!interval.ok()) {
+    std::fprintf(stderr, "demd: --checkpoint-interval: %s\n", interval.status().message().c_str());
+    return 2;
+  }
+  if (*serve)
+    return Serve(listen, data_dir, workers, max_particles, max_wall, port_file, *interval);
+  fg.checkpoint_interval_s = *interval;
+  return dem::RunForeground(fg);
 }

@@ -1,9 +1,15 @@
 #include "server/result_writer.h"
 
+#include "server/failpoint.h"
+
+#include <fcntl.h>
 #include <hdf5.h>
 #include <hdf5_hl.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -512,6 +518,15 @@ void WriteSummary(hid_t file, const RunOutput& out) {
   AttrInt(sum, "complete", 1);
 }
 
+// fsync of a file or directory by path: the result is on disk before its name says so.
+bool SyncFile(const std::string& path, bool directory) {
+  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return false;
+  const bool ok = ::fsync(fd) == 0;
+  ::close(fd);
+  return ok;
+}
+
 // Everything of the result file into `tmp`.
 Status WriteHdf5(const std::string& tmp, const v1::JobSpec& spec, const SimConfig& config,
                  const RunOutput& out) {
@@ -560,9 +575,24 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
   const std::string tmp = path + ".partial";
   std::error_code ec;
   std::filesystem::remove(tmp, ec);
-  if (Status s = WriteHdf5(tmp, spec, config, out); !s.ok()) return s;
+  // Nothing that looks complete is left by a failure: the .partial goes, the target is untouched.
+  if (Status s = WriteHdf5(tmp, spec, config, out); !s.ok()) {
+    std::filesystem::remove(tmp, ec);
+    return s;
+  }
+  Failpoint("result-write");  // the .partial complete, not yet renamed
+  if (!SyncFile(tmp, false)) {
+    std::filesystem::remove(tmp, ec);
+    return Internal("cannot fsync " + tmp + ": " + std::strerror(errno));
+  }
   std::filesystem::rename(tmp, path, ec);
-  if (ec) return Internal("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    return Internal("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  }
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  if (!SyncFile(dir.empty() ? "." : dir, true))
+    return Internal("cannot fsync directory " + dir + ": " + std::strerror(errno));
   if (config.outputs.mean_fields && out.fields.nx > 0) return WriteXdmf(path, out.fields);
   return Status::Ok();
 }

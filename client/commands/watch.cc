@@ -98,7 +98,10 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
         case dem::v1::JobEvent::kProgress: printer.Progress(event.progress()); break;
         case dem::v1::JobEvent::kFrame: printer.Line(FormatFrameLine(event.frame())); break;
         case dem::v1::JobEvent::kState:
-          printer.Line(StateLine(event.state()));
+          printer.Line(StateLine(event.state()) +
+                       (event.message().empty() || IsTerminal(event.state())
+                            ? ""
+                            : " (" + event.message() + ")"));
           if (IsTerminal(event.state())) {
             terminal = event.state();
             terminal_message = event.message();
@@ -146,7 +149,12 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
       // The server restarted and runs the job again; its events start over, so must we.
       attempts = job.attempts();
       next_seq = 0;
-      printer.Line("state    restarted by the server (attempt " + std::to_string(attempts) + ")");
+      printer.Line(job.resumes() > 0
+                       ? "state    resumed by the server from its checkpoint at step " +
+                             std::to_string(job.checkpoint_step()) + " (resume " +
+                             std::to_string(job.resumes()) + ")"
+                       : "state    restarted by the server (attempt " + std::to_string(attempts) +
+                             ")");
     }
   }
 }

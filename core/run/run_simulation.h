@@ -53,6 +53,10 @@ class RunObserver {
   virtual bool StopRequested() { return false; }
   // Polled every guard interval; true has OnCheckpoint called at once.
   virtual bool CheckpointDue() { return false; }
+  // Polled after every step: true saves the state at once (OnCheckpoint) and stops the run with
+  // kCancelled, without waiting for the guard interval (hundreds of steps, tens of seconds on a
+  // large bed). The resumed run goes on from that very step.
+  virtual bool DrainRequested() { return false; }
   // The job's state to save: after CheckpointDue() returned true, at each phase change, and once
   // the sampling is complete (before the result is built). Nothing has to be saved.
   virtual void OnCheckpoint(RunState& state) {}

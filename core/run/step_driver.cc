@@ -37,11 +37,20 @@ Status StepDriver::PollStop() const {
   return Cancelled(m.str());
 }
 
+Status StepDriver::Drain(int64_t steps) {
+  chunk_done_ = steps;
+  if (checkpoint_) checkpoint_();
+  std::ostringstream m;
+  m << "drained at step " << world_->step_count() << " (t = " << world_->time() << " s)";
+  return Cancelled(m.str());
+}
+
 void StepDriver::Visit(Archive& ar) {
   int phase = static_cast<int>(phase_);
   ar.Field("phase", phase);
   phase_ = static_cast<RunPhase>(phase);
   ar.Field("phase_steps", taken_);
+  ar.Field("chunk_steps", chunk_done_);
   ar.Field("total_steps", total_steps_);
   ar.Field("rotation_start_s", rotation_start_);
   ar.Field("kinetic_energy_J", kinetic_energy_);

@@ -45,15 +45,19 @@ class StepDriver {
   Status Advance(RunPhase phase, int64_t max_steps, EachStep&& each_step, EachCheck&& each_check,
                  Done&& done) {
     int64_t taken = phase == phase_ ? taken_ : 0;
+    int64_t first = phase == phase_ ? chunk_done_ : 0;  // a chunk cut by a drain goes on
     phase_ = phase;
     taken_ = taken;
     Report(true);
     while (taken < max_steps) {
       const int64_t chunk = std::min<int64_t>(kGuardInterval, max_steps - taken);
-      for (int64_t s = 0; s < chunk; ++s) {
+      for (int64_t s = first; s < chunk; ++s) {
         world_->Step();
         each_step();
+        if (observer_ != nullptr && observer_->DrainRequested()) return Drain(s + 1);
       }
+      first = 0;
+      chunk_done_ = 0;
       taken += chunk;
       if (Status s = CheckInterval(); !s.ok()) return s;
       each_check(kinetic_energy_);
@@ -61,6 +65,7 @@ class StepDriver {
       if (done(kinetic_energy_)) break;
       taken_ = taken;
       if (observer_ != nullptr && observer_->CheckpointDue() && checkpoint_) checkpoint_();
+      if (observer_ != nullptr && observer_->DrainRequested()) return Drain(0);
       if (Status s = PollStop(); !s.ok()) return s;
     }
     return Status::Ok();
@@ -72,6 +77,7 @@ class StepDriver {
   void BeginPhase(RunPhase phase) {
     phase_ = phase;
     taken_ = 0;
+    chunk_done_ = 0;
   }
   RunPhase phase() const { return phase_; }
   int64_t phase_steps() const { return taken_; }
@@ -93,6 +99,8 @@ class StepDriver {
   // The end of a guard interval: overlaps, kinetic energy, guards, extremes.
   Status CheckInterval();
   Status PollStop() const;
+  // Saves the state `steps` into the current chunk and stops with kCancelled.
+  Status Drain(int64_t steps);
   void Report(bool force);
 
   const SimConfig& config_;
@@ -103,7 +111,8 @@ class StepDriver {
   int64_t last_report_step_ = 0;
   int64_t total_steps_ = 0;
   RunPhase phase_ = RunPhase::kSettling;
-  int64_t taken_ = 0;  // steps of phase_ done
+  int64_t taken_ = 0;       // steps of phase_ done, at the last guard check
+  int64_t chunk_done_ = 0;  // steps past it, when a drain cut the chunk
   std::function<void()> checkpoint_;
   double rotation_start_ = 0.0;
   double kinetic_energy_ = 0.0;

@@ -11,69 +11,13 @@
 #include <gtest/gtest.h>
 
 #include "common/sha256.h"
+#include "tests/server/demd_process.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
 namespace {
 
 using std::chrono::seconds;
-
-// A `demd serve` child on a free loopback port (port 0 + --port-file).
-class DemdProcess {
- public:
-  DemdProcess(const std::string& data_dir, int workers) {
-    port_file_ = data_dir + "/port";
-    std::filesystem::create_directories(data_dir);
-    std::filesystem::remove(port_file_);
-    pid_ = fork();
-    if (pid_ == 0) {
-      const std::string log = data_dir + "/demd.log";
-      freopen(log.c_str(), "a", stdout);
-      freopen(log.c_str(), "a", stderr);
-      const std::string w = std::to_string(workers);
-      execl(DEMD_PATH, DEMD_PATH, "serve", "--listen", "127.0.0.1:0", "--data-dir",
-            data_dir.c_str(), "--workers", w.c_str(), "--port-file", port_file_.c_str(),
-            static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    testing::WaitFor([&] { return std::filesystem::exists(port_file_); }, std::chrono::seconds(30));
-    std::ifstream(port_file_) >> port_;
-  }
-  ~DemdProcess() { Stop(); }
-  // SIGTERM and wait; returns the exit status.
-  int Stop() {
-    if (pid_ <= 0) return status_;
-    kill(pid_, SIGTERM);
-    waitpid(pid_, &status_, 0);
-    pid_ = -1;
-    return status_;
-  }
-  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
-  int port() const { return port_; }
-
- private:
-  std::string port_file_;
-  pid_t pid_ = -1;
-  int port_ = 0;
-  int status_ = -1;
-};
-
-struct CommandResult {
-  int exit_code;
-  std::string out;
-};
-
-// Runs demctl with `args`, capturing stdout (stderr to the test log).
-CommandResult Demctl(const std::string& server, const std::string& args) {
-  const std::string cmd = std::string(DEMCTL_PATH) + " --server " + server + " " + args;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
 
 std::string Trim(std::string s) {
   while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();

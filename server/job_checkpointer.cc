@@ -1,0 +1,130 @@
+#include "server/job_checkpointer.h"
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <string>
+
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
+
+#include "common/sha256.h"
+#include "common/version.h"
+#include "server/spec_validation.h"
+
+namespace dem {
+namespace {
+
+std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// The effective spec in protobuf JSON, field names as in dem.proto, every field printed: the same
+// text for the same job on every build.
+std::string SpecJson(const v1::JobSpec& spec) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+#if defined(GOOGLE_PROTOBUF_VERSION) && GOOGLE_PROTOBUF_VERSION >= 5026000
+  options.always_print_fields_with_no_presence = true;
+#else
+  options.always_print_primitive_fields = true;
+#endif
+  std::string json;
+  (void)google::protobuf::util::MessageToJsonString(spec, &json, options);
+  return json;
+}
+
+}  // namespace
+
+StatusOr<double> ParseDurationSeconds(std::string_view text) {
+  const std::string t(text);
+  char* end = nullptr;
+  const double value = std::strtod(t.c_str(), &end);
+  const std::string unit(end);
+  double scale = -1.0;
+  if (unit.empty() || unit == "s") scale = 1.0;
+  if (unit == "ms") scale = 1e-3;
+  if (unit == "min" || unit == "m") scale = 60.0;
+  if (unit == "h") scale = 3600.0;
+  if (end == t.c_str() || scale < 0.0 || !std::isfinite(value) || value <= 0.0)
+    return InvalidArgument("duration '" + t +
+                           "': expected a positive number with ms, s, min or h (e.g. 30s, 10min)");
+  return value * scale;
+}
+
+JobCheckpointer::JobCheckpointer(std::string path, double interval_s, std::string job_id,
+                                 const v1::JobSpec& spec, const SimConfig& config)
+    : path_(std::move(path)), interval_s_(interval_s), last_save_(std::chrono::steady_clock::now()) {
+  header_.job_id = std::move(job_id);
+  header_.spec_json = SpecJson(EffectiveSpec(config, spec));
+  header_.spec_sha256 = Sha256::Hex(header_.spec_json);
+  header_.threads = config.threads;
+  header_.version = VersionLine("demd");
+}
+
+std::unique_ptr<CheckpointReader> JobCheckpointer::OpenForResume() {
+  StatusOr<std::unique_ptr<CheckpointReader>> r = CheckpointReader::Open(path_);
+  if (!r.ok()) {
+    if (r.status().code() != StatusCode::kNotFound) {
+      rejected_ = r.status().message();
+      spdlog::warn("checkpoint {} not used: {}", path_, rejected_);
+    }
+    return nullptr;
+  }
+  const CheckpointHeader& h = (*r)->header();
+  if (h.spec_sha256 != header_.spec_sha256) {
+    rejected_ = path_ + " is a checkpoint of another spec (sha256 " + h.spec_sha256 +
+                ", this job's " + header_.spec_sha256 + ")";
+    spdlog::warn("checkpoint not used: {}", rejected_);
+    return nullptr;
+  }
+  resumes_ = h.resumes + 1;
+  last_step_ = h.step;
+  last_time_s_ = h.time_s;
+  return std::move(*r);
+}
+
+bool JobCheckpointer::Due() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save_).count() >=
+         interval_s_;
+}
+
+void JobCheckpointer::Save(RunState& state) {
+  last_save_ = std::chrono::steady_clock::now();
+  CheckpointHeader h = header_;
+  h.resumes = resumes_;
+  h.step = state.step();
+  h.phase = static_cast<int64_t>(state.phase());
+  h.time_s = state.time();
+  h.written_utc = UtcNow();
+  std::error_code ec;
+  std::filesystem::create_directories(std::filesystem::path(path_).parent_path(), ec);
+  const auto t0 = std::chrono::steady_clock::now();
+  Status s = WriteCheckpoint(path_, h, state);
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!s.ok()) {
+    spdlog::warn("checkpoint of job {} failed (retried at the next interval): {}", h.job_id,
+                 s.message());
+    return;
+  }
+  ++saves_;
+  last_step_ = h.step;
+  last_time_s_ = h.time_s;
+  spdlog::info("checkpoint of job {}: step {} (t = {:.6g} s) in {:.3f} s", h.job_id, h.step,
+               h.time_s, secs);
+}
+
+void JobCheckpointer::Remove() {
+  std::error_code ec;
+  std::filesystem::remove(path_, ec);
+  std::filesystem::remove(path_ + ".tmp", ec);
+}
+
+}  // namespace dem

@@ -1,0 +1,101 @@
+// Real processes for the service tests: `demd serve` as a child on a free loopback port (port 0
+// and --port-file), optionally with extra flags and environment (DEMD_FAILPOINT), and the real
+// `demctl`. DEMD_PATH and DEMCTL_PATH come from tests/CMakeLists.txt.
+#pragma once
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "tests/server/test_util.h"
+
+namespace dem {
+
+class DemdProcess {
+ public:
+  // `env`: "NAME=value" entries added to the child's environment.
+  DemdProcess(const std::string& data_dir, int workers, std::vector<std::string> extra_args = {},
+              std::vector<std::string> env = {}) {
+    port_file_ = data_dir + "/port";
+    log_ = data_dir + "/demd.log";
+    std::filesystem::create_directories(data_dir);
+    std::filesystem::remove(port_file_);
+    pid_ = fork();
+    if (pid_ == 0) {
+      freopen(log_.c_str(), "a", stdout);
+      freopen(log_.c_str(), "a", stderr);
+      for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
+      const std::string w = std::to_string(workers);
+      std::vector<const char*> argv = {DEMD_PATH,   "serve",          "--listen",
+                                       "127.0.0.1:0", "--data-dir",   data_dir.c_str(),
+                                       "--workers",   w.c_str(),      "--port-file",
+                                       port_file_.c_str()};
+      for (const std::string& a : extra_args) argv.push_back(a.c_str());
+      argv.push_back(nullptr);
+      execv(DEMD_PATH, const_cast<char* const*>(argv.data()));
+      _exit(127);
+    }
+    testing::WaitFor([&] { return std::filesystem::exists(port_file_); }, std::chrono::seconds(30));
+    std::ifstream(port_file_) >> port_;
+  }
+  ~DemdProcess() { Stop(); }
+  DemdProcess(const DemdProcess&) = delete;
+  DemdProcess& operator=(const DemdProcess&) = delete;
+
+  // SIGTERM and wait; returns the wait status.
+  int Stop() { return Signal(SIGTERM); }
+  // kill -9 and wait: nothing of demd runs after this.
+  int Kill() { return Signal(SIGKILL); }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  int port() const { return port_; }
+  // The log so far (stdout and stderr).
+  std::string Log() const {
+    std::ifstream in(log_);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+
+ private:
+  int Signal(int sig) {
+    if (pid_ <= 0) return status_;
+    kill(pid_, sig);
+    waitpid(pid_, &status_, 0);
+    pid_ = -1;
+    return status_;
+  }
+  std::string port_file_, log_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+  int status_ = -1;
+};
+
+struct CommandResult {
+  int exit_code;
+  std::string out;
+};
+
+// Runs a shell command, capturing stdout (stderr to the test log).
+inline CommandResult RunCommand(const std::string& cmd) {
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// Runs demctl with `args` against `server`.
+inline CommandResult Demctl(const std::string& server, const std::string& args) {
+  return RunCommand(std::string(DEMCTL_PATH) + " --server " + server + " " + args);
+}
+
+}  // namespace dem

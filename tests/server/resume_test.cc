@@ -1,0 +1,260 @@
+// Nothing is lost: a real `demd serve` killed with SIGKILL at five points (before the first
+// checkpoint, in the middle of a checkpoint write, mid-sampling, in the middle of the result
+// write, after completion) and started again finishes the job with the arrays of an
+// uninterrupted `demd run` of the same spec and thread count, bit for bit. And `demd run
+// --checkpoint` stopped by SIGTERM exits 75 and resumes when run again.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "server/checkpoint_file.h"
+#include "tests/server/demd_process.h"
+#include "tests/server/test_util.h"
+
+namespace dem {
+namespace {
+
+using std::chrono::seconds;
+
+// About 480 particles on one thread at the fast preset; a one-revolution window (about 3 s).
+constexpr const char* kSpec =
+    R"({"fill": 0.15, "roughness": 0.004, "rpm": 60, "d": 0.008, "fidelity": "FIDELITY_FAST",
+        "settle_time": 0.15, "warmup_revolutions": 0.1, "sample_revolutions": 1.0,
+        "threads": 1, "name": "resume", "outputs": {"band_x_min": -0.03, "band_x_max": 0.0}})";
+
+std::string Trim(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+// Same arrays and the same physical summary (wall time and rate aside).
+void ExpectSameResult(const std::string& reference, const std::string& result) {
+  ASSERT_TRUE(std::filesystem::exists(result)) << result;
+  for (const char* group : {"/particles", "/fields", "/trajectories", "/band", "/topography"}) {
+    const CommandResult d = RunCommand("h5diff -q " + reference + " " + result + " " + group + " " +
+                                       group + " 2>&1");
+    EXPECT_EQ(d.exit_code, 0) << group << " differs: " << d.out;
+  }
+  hid_t a = H5Fopen(reference.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t b = H5Fopen(result.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  for (const char* name : {"simulated_time_s", "max_overlap_ratio", "kinetic_energy_J",
+                           "max_kinetic_energy_J", "max_centre_radius_m", "settle_time_s",
+                           "angle_of_repose_deg", "surface_speed_m_s", "recirculation_time_s"}) {
+    const double x = testing::ReadDoubleAttr(a, "summary", name);
+    const double y = testing::ReadDoubleAttr(b, "summary", name);
+    EXPECT_TRUE(std::memcmp(&x, &y, sizeof x) == 0) << name << ": " << x << " vs " << y;
+  }
+  EXPECT_EQ(testing::ReadIntAttr(a, "summary", "steps"), testing::ReadIntAttr(b, "summary", "steps"));
+  H5Fclose(a);
+  H5Fclose(b);
+}
+
+class ResumeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::ofstream(dir_ / "spec.json") << kSpec;
+    reference_ = dir_ / "reference.h5";
+    const CommandResult r = RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "spec.json") +
+                                       " --out " + reference_ + " > " + (dir_ / "ref.log") + " 2>&1");
+    ASSERT_EQ(r.exit_code, 0) << "see " << (dir_ / "ref.log");
+  }
+
+  // Submits the spec to `demd` and returns the job id.
+  std::string Submit(const DemdProcess& demd) {
+    const CommandResult r = Demctl(demd.address(), "submit --spec " + (dir_ / "spec.json"));
+    EXPECT_EQ(r.exit_code, 0);
+    return Trim(r.out);
+  }
+  std::string Status(const DemdProcess& demd, const std::string& id) {
+    return Demctl(demd.address(), "status " + id + " --json").out;
+  }
+  std::string data() const { return dir_ / "data"; }
+  std::string CheckpointOf(const std::string& id) const { return data() + "/checkpoints/" + id + ".h5"; }
+
+  // Restarts demd on the data dir, waits for the job and compares its result with the reference.
+  void FinishAndCompare(const std::string& id, int expected_resumes) {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"});
+    ASSERT_GT(demd.port(), 0);
+    ASSERT_EQ(Demctl(demd.address(), "watch " + id + " > /dev/null").exit_code, 0) << demd.Log();
+    const std::string json = Status(demd, id);
+    EXPECT_NE(json.find("SUCCEEDED"), std::string::npos) << json;
+    EXPECT_NE(json.find("\"resumes\": " + std::to_string(expected_resumes)), std::string::npos)
+        << json;
+    ExpectSameResult(reference_, data() + "/results/" + id + ".h5");
+    EXPECT_FALSE(std::filesystem::exists(CheckpointOf(id))) << "removed once the job ended";
+    for (const auto& e : std::filesystem::directory_iterator(data() + "/results"))
+      EXPECT_NE(e.path().extension(), ".partial") << e.path();
+  }
+
+  testing::TempDir dir_;
+  std::string reference_;
+};
+
+TEST_F(ResumeTest, KilledBeforeTheFirstCheckpointStartsOver) {
+  std::string id;
+  {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"}, {"DEMD_FAILPOINT=job-started"});
+    id = Submit(demd);
+    ASSERT_TRUE(testing::WaitFor([&] { return demd.Log().find("failpoint job-started") != std::string::npos; },
+                                 seconds(30)));
+    EXPECT_FALSE(std::filesystem::exists(CheckpointOf(id)));
+    demd.Kill();
+  }
+  FinishAndCompare(id, 0);
+}
+
+TEST_F(ResumeTest, KilledDuringACheckpointWriteResumesFromThePreviousOne) {
+  std::string id;
+  {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"},
+                     {"DEMD_FAILPOINT=checkpoint-write:3"});
+    id = Submit(demd);
+    ASSERT_TRUE(testing::WaitFor(
+        [&] { return demd.Log().find("failpoint checkpoint-write reached") != std::string::npos; },
+        seconds(60)));
+    demd.Kill();
+  }
+  EXPECT_TRUE(std::filesystem::exists(CheckpointOf(id) + ".tmp")) << "the write was cut";
+  ASSERT_TRUE(CheckpointReader::Open(CheckpointOf(id)).ok()) << "the previous one is intact";
+  FinishAndCompare(id, 1);
+}
+
+TEST_F(ResumeTest, KilledMidSamplingResumesFromTheLastCheckpoint) {
+  std::string id;
+  {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"});
+    id = Submit(demd);
+    int64_t first_sampling_step = -1;
+    ASSERT_TRUE(testing::WaitFor(
+        [&] {
+          auto r = CheckpointReader::Open(CheckpointOf(id));
+          if (!r.ok() || (*r)->header().phase != 3) return false;
+          if (first_sampling_step < 0) first_sampling_step = (*r)->header().step;
+          return (*r)->header().step > first_sampling_step;
+        },
+        seconds(60)))
+        << demd.Log();
+    demd.Kill();
+  }
+  FinishAndCompare(id, 1);
+}
+
+TEST_F(ResumeTest, KilledDuringTheResultWriteResumesAndWritesItAgain) {
+  std::string id;
+  {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"}, {"DEMD_FAILPOINT=result-write"});
+    id = Submit(demd);
+    ASSERT_TRUE(testing::WaitFor(
+        [&] { return demd.Log().find("failpoint result-write reached") != std::string::npos; },
+        seconds(60)));
+    demd.Kill();
+  }
+  EXPECT_TRUE(std::filesystem::exists(data() + "/results/" + id + ".h5.partial"));
+  FinishAndCompare(id, 1);
+}
+
+TEST_F(ResumeTest, KilledAfterCompletionKeepsTheResult) {
+  std::string id, sha;
+  {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"});
+    id = Submit(demd);
+    ASSERT_EQ(Demctl(demd.address(), "watch " + id + " > /dev/null").exit_code, 0);
+    demd.Kill();
+  }
+  FinishAndCompare(id, 0);
+}
+
+TEST_F(ResumeTest, SigtermDrainsAtTheCurrentStepAndTheNextServerResumes) {
+  std::string id;
+  int64_t sampling_start = 0;
+  {
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "10min"});
+    id = Submit(demd);
+    // The phase change into sampling writes a checkpoint; stop right after it.
+    ASSERT_TRUE(testing::WaitFor(
+        [&] {
+          auto r = CheckpointReader::Open(CheckpointOf(id));
+          if (r.ok() && (*r)->header().phase == 3) sampling_start = (*r)->header().step;
+          return sampling_start > 0;
+        },
+        seconds(60)));
+    const int status = demd.Stop();
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << demd.Log();
+    EXPECT_NE(demd.Log().find("drained in"), std::string::npos);
+  }
+  // No interval checkpoint is due: the latest one is the drain's, at the step the job had reached.
+  auto saved = CheckpointReader::Open(CheckpointOf(id));
+  ASSERT_TRUE(saved.ok());
+  EXPECT_EQ((*saved)->header().phase, 3);
+  EXPECT_GT((*saved)->header().step, sampling_start);
+  saved->reset();
+  FinishAndCompare(id, 1);
+}
+
+TEST_F(ResumeTest, ForegroundRunCheckpointsOnSigtermAndResumes) {
+  const std::string cp = dir_ / "run.h5.ckpt";
+  const std::string out = dir_ / "out.h5";
+  const std::string cmd = std::string(DEMD_PATH) + " run --spec " + (dir_ / "spec.json") + " --out " +
+                          out + " --checkpoint " + cp + " --checkpoint-interval 100ms";
+  pid_t pid = fork();
+  if (pid == 0) {
+    freopen((dir_ / "run1.log").c_str(), "w", stderr);
+    freopen((dir_ / "run1.out").c_str(), "w", stdout);
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Stop it once it is sampling (a checkpoint of phase 3 exists).
+  ASSERT_TRUE(testing::WaitFor(
+      [&] {
+        auto r = CheckpointReader::Open(cp);
+        return r.ok() && (*r)->header().phase == 3;
+      },
+      seconds(60)));
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 75) << "checkpointed: run me again";
+  EXPECT_FALSE(std::filesystem::exists(out));
+  const CommandResult again = RunCommand(cmd + " > " + (dir_ / "run2.log") + " 2>&1");
+  EXPECT_EQ(again.exit_code, 0);
+  std::ifstream log(dir_ / "run2.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("resuming"), std::string::npos) << text;
+  ExpectSameResult(reference_, out);
+  EXPECT_FALSE(std::filesystem::exists(cp)) << "removed after the result was written";
+}
+
+TEST_F(ResumeTest, ForegroundRunRefusesACheckpointOfAnotherSpec) {
+  const std::string cp = dir_ / "other.ckpt";
+  // A checkpoint of this spec ...
+  pid_t pid = fork();
+  if (pid == 0) {
+    freopen("/dev/null", "w", stderr);
+    execl(DEMD_PATH, DEMD_PATH, "run", "--spec", (dir_ / "spec.json").c_str(), "--out",
+          (dir_ / "x.h5").c_str(), "--checkpoint", cp.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_TRUE(testing::WaitFor([&] { return CheckpointReader::Open(cp).ok(); }, seconds(60)));
+  kill(pid, SIGTERM);
+  waitpid(pid, nullptr, 0);
+  // ... offered to another one.
+  std::string other = kSpec;
+  other.replace(other.find("\"rpm\": 60"), 9, "\"rpm\": 30");
+  std::ofstream(dir_ / "other.json") << other;
+  const CommandResult r = RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "other.json") +
+                                     " --out " + (dir_ / "y.h5") + " --checkpoint " + cp + " 2>&1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("another spec"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(cp)) << "kept: the user decides";
+}
+
+}  // namespace
+}  // namespace dem
