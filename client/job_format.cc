@@ -194,6 +194,7 @@ std::string FormatJobSummary(const Job& job) {
   if (spec.has_tumbler_diameter())
     spec_line += ", tumbler " + FormatLength(spec.tumbler_diameter());
   row("spec", spec_line);
+  if (!job.spec_sha256().empty()) row("spec hash", job.spec_sha256());
   if (!job.message().empty()) row("message", job.message());
   if (job.state() == dem::v1::JOB_STATE_SUCCEEDED || job.result_size_bytes() > 0) {
     row("result",

@@ -207,6 +207,8 @@ Status WriteFile(const std::string& tmp, const CheckpointHeader& header, RunStat
   const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (file < 0) return Internal(Errno("cannot create", tmp));
   Status s = WriteHeader(file, header);
+  if (s.ok() && !WriteProvenance(file, header.provenance))
+    s = Internal("cannot write /provenance in " + tmp);
   Failpoint("checkpoint-write");  // the file half written
   if (s.ok()) {
     const hid_t root = H5Gcreate2(file, "state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);

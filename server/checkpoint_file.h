@@ -12,6 +12,7 @@
 #include "common/status.h"
 #include "core/engine/archive.h"
 #include "core/run/run_simulation.h"
+#include "server/provenance.h"
 
 namespace dem {
 
@@ -26,6 +27,7 @@ struct CheckpointHeader {
   double time_s = 0.0;
   std::string version;      // demd's VersionLine
   std::string written_utc;  // ISO 8601
+  Provenance provenance;    // written as /provenance (not read back)
 };
 
 // Writes header and state to `path` atomically. Errors name the path and the cause; the previous

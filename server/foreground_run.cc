@@ -123,7 +123,10 @@ int RunForeground(const ForegroundOptions& o) {
   }
   InstallStopHandler();
   ConsoleObserver observer(checkpointer.get());
-  auto info = RunJobToFile(*spec, *config, o.out_path, &observer, resume.get());
+  RunJobOptions run;
+  run.resumes = checkpointer ? checkpointer->resumes() : 0;
+  run.resume = resume.get();
+  auto info = RunJobToFile(*spec, *config, o.out_path, &observer, run);
   resume.reset();
   if (!info.ok() && info.status().code() == StatusCode::kCancelled) {
     if (observer.SavedAfterSignal()) {

@@ -11,37 +11,10 @@
 
 #include "common/sha256.h"
 #include "common/version.h"
+#include "server/provenance.h"
 #include "server/spec_validation.h"
 
 namespace dem {
-namespace {
-
-std::string UtcNow() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
-// The effective spec in protobuf JSON, field names as in dem.proto, every field printed: the same
-// text for the same job on every build.
-std::string SpecJson(const v1::JobSpec& spec) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.preserve_proto_field_names = true;
-#if defined(GOOGLE_PROTOBUF_VERSION) && GOOGLE_PROTOBUF_VERSION >= 5026000
-  options.always_print_fields_with_no_presence = true;
-#else
-  options.always_print_primitive_fields = true;
-#endif
-  std::string json;
-  (void)google::protobuf::util::MessageToJsonString(spec, &json, options);
-  return json;
-}
-
-}  // namespace
-
 StatusOr<double> ParseDurationSeconds(std::string_view text) {
   const std::string t(text);
   char* end = nullptr;
@@ -60,9 +33,12 @@ StatusOr<double> ParseDurationSeconds(std::string_view text) {
 
 JobCheckpointer::JobCheckpointer(std::string path, double interval_s, std::string job_id,
                                  const v1::JobSpec& spec, const SimConfig& config)
-    : path_(std::move(path)), interval_s_(interval_s), last_save_(std::chrono::steady_clock::now()) {
+    : path_(std::move(path)),
+      interval_s_(interval_s),
+      last_save_(std::chrono::steady_clock::now()) {
+  header_.provenance = MakeProvenance(job_id, spec, config);
   header_.job_id = std::move(job_id);
-  header_.spec_json = SpecJson(EffectiveSpec(config, spec));
+  header_.spec_json = header_.provenance.spec_json;
   header_.spec_sha256 = Sha256::Hex(header_.spec_json);
   header_.threads = config.threads;
   header_.version = VersionLine("demd");
@@ -99,6 +75,7 @@ void JobCheckpointer::Save(RunState& state) {
   last_save_ = std::chrono::steady_clock::now();
   CheckpointHeader h = header_;
   h.resumes = resumes_;
+  h.provenance.resumes = resumes_;
   h.step = state.step();
   h.phase = static_cast<int64_t>(state.phase());
   h.time_s = state.time();
@@ -107,8 +84,7 @@ void JobCheckpointer::Save(RunState& state) {
   std::filesystem::create_directories(std::filesystem::path(path_).parent_path(), ec);
   const auto t0 = std::chrono::steady_clock::now();
   Status s = WriteCheckpoint(path_, h, state);
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!s.ok()) {
     spdlog::warn("checkpoint of job {} failed (retried at the next interval): {}", h.job_id,
                  s.message());

@@ -7,10 +7,12 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/sha256.h"
 #include "core/run/run_simulation.h"
 #include "server/failpoint.h"
 #include "server/job_checkpointer.h"
 #include "server/job_runner.h"
+#include "server/provenance.h"
 
 namespace dem {
 
@@ -252,6 +254,7 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
   job.set_created_unix_s(UnixNow());
   job.set_particle_count(BedParticleCount(*config));
   job.set_wall_particle_count(EstimatedWallParticleCount(*config));
+  job.set_spec_sha256(Sha256::Hex(EffectiveSpecJson(spec, *config)));
   std::lock_guard<std::mutex> lock(mu_);
   if (shutting_down_) return Status(StatusCode::kUnavailable, "server is shutting down");
   v1::JobEvent ev;
@@ -405,8 +408,13 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
     *ev.mutable_progress() = *p;
     PushEvent(*entry, std::move(ev));
   };
+  RunJobOptions run;
+  run.job_id = id;
+  run.resumes = checkpointer.resumes();
+  run.resume = resume.get();
+  run.writing = writing;
   StatusOr<ResultFileInfo> info =
-      RunJobToFile(entry->job.spec(), entry->config, path, &observer, resume.get(), writing);
+      RunJobToFile(entry->job.spec(), entry->config, path, &observer, run);
   resume.reset();
   const bool interrupted = !info.ok() && info.status().code() == StatusCode::kCancelled &&
                            !entry->cancel_requested && interrupt_;

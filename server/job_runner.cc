@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/sha256.h"
+#include "server/provenance.h"
 #include "server/result_writer.h"
 #include "server/spec_validation.h"
 
@@ -26,12 +27,16 @@ Status CheckWritable(const std::string& path) {
 
 StatusOr<ResultFileInfo> RunJobToFile(const v1::JobSpec& spec, const SimConfig& config,
                                       const std::string& out_path, RunObserver* observer,
-                                      Archive* resume, const std::function<void()>& writing) {
+                                      const RunJobOptions& options) {
   if (Status s = CheckWritable(out_path); !s.ok()) return s;
-  StatusOr<RunOutput> out = RunSimulation(config, observer, resume);
+  Provenance provenance = MakeProvenance(options.job_id, spec, config);
+  provenance.resumes = options.resumes;
+  StatusOr<RunOutput> out = RunSimulation(config, observer, options.resume);
   if (!out.ok()) return out.status();
-  if (writing) writing();
-  Status written = WriteResultFile(out_path, EffectiveSpec(config, spec), config, *out);
+  if (options.writing) options.writing();
+  provenance.end_utc = UtcNow();
+  Status written =
+      WriteResultFile(out_path, EffectiveSpec(config, spec), config, *out, &provenance);
   if (!written.ok()) return written;
   StatusOr<std::string> sha = Sha256HexOfFile(out_path);
   if (!sha.ok()) return sha.status();

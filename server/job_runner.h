@@ -20,13 +20,19 @@ struct ResultFileInfo {
   int64_t wall_particle_count = 0;
 };
 
+struct RunJobOptions {
+  std::string job_id = "run";     // for /provenance
+  int64_t resumes = 0;            // for /provenance: resumes of the job so far
+  Archive* resume = nullptr;      // a checkpoint of this job to continue from, or null
+  std::function<void()> writing;  // called when the result write begins
+};
+
 // Checks first that `out_path` can be written (an unwritable place fails the job before any
-// computation, naming the path and the cause). `resume`: a checkpoint of this job to continue
-// from (RunSimulation), or null. `writing` is called when the result write begins.
+// computation, naming the path and the cause), runs the job and writes its result with
+// /provenance.
 StatusOr<ResultFileInfo> RunJobToFile(const v1::JobSpec& spec, const SimConfig& config,
                                       const std::string& out_path, RunObserver* observer,
-                                      Archive* resume = nullptr,
-                                      const std::function<void()>& writing = {});
+                                      const RunJobOptions& options = {});
 
 // Whether a file can be created at `path` (tried with `path`.partial, then removed).
 Status CheckWritable(const std::string& path);

@@ -19,6 +19,14 @@ struct Stmt {
   ~Stmt() { sqlite3_finalize(s); }
 };
 
+// What to do about a damaged store: demd never starts on one (it would drop jobs silently).
+Status Damaged(const std::string& path, const std::string& why) {
+  return Internal("job store " + path + " is damaged (" + why +
+                  "); demd will not start on it. Restore it from a backup, or move it aside to "
+                  "start with an empty job list: results/ and checkpoints/ are kept, and new ids "
+                  "will not reuse theirs");
+}
+
 }  // namespace
 
 StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
@@ -39,8 +47,17 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
                           "  state INTEGER NOT NULL,"
                           "  job BLOB NOT NULL);"}) {
     Status s = store->Exec(sql);
-    if (!s.ok()) return s;
+    if (!s.ok()) return Damaged(path, s.message());
   }
+  // A truncated or overwritten file can still open: check every page before trusting it.
+  Stmt check;
+  sqlite3_prepare_v2(db, "PRAGMA quick_check;", -1, &check.s, nullptr);
+  const int rc = sqlite3_step(check.s);
+  const char* result =
+      rc == SQLITE_ROW ? reinterpret_cast<const char*>(sqlite3_column_text(check.s, 0)) : nullptr;
+  if (result == nullptr || std::string(result) != "ok")
+    return Damaged(path, result != nullptr ? result : sqlite3_errmsg(db));
+  store->path_ = path;
   return store;
 }
 
@@ -121,11 +138,11 @@ StatusOr<std::vector<v1::Job>> JobStore::LoadAll() {
     v1::Job job;
     const void* data = sqlite3_column_blob(st.s, 0);
     const int size = sqlite3_column_bytes(st.s, 0);
-    if (!job.ParseFromArray(data, size)) return Internal("job store: corrupt record");
+    if (!job.ParseFromArray(data, size)) return Damaged(path_, "a job record does not parse");
     if (job.id().empty()) continue;  // never acknowledged: older demd crashed inside Insert
     jobs.push_back(std::move(job));
   }
-  if (rc != SQLITE_DONE) return Internal(std::string("job store load: ") + sqlite3_errmsg(db_));
+  if (rc != SQLITE_DONE) return Damaged(path_, sqlite3_errmsg(db_));
   return jobs;
 }
 

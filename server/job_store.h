@@ -39,6 +39,7 @@ class JobStore {
 
   std::mutex mu_;
   sqlite3* db_;
+  std::string path_;
 };
 
 }  // namespace dem

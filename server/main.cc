@@ -22,6 +22,7 @@
 #include "server/job_checkpointer.h"
 #include "server/job_queue.h"
 #include "server/job_runner.h"
+#include "server/result_writer.h"
 #include "server/spec_validation.h"
 
 namespace {
@@ -103,6 +104,10 @@ int main(int argc, char** argv) {
     return 2;
   }
 #endif
+  // A file-size limit (RLIMIT_FSIZE) then fails the write with EFBIG, reported with its path,
+  // instead of killing demd.
+  signal(SIGXFSZ, SIG_IGN);
+  dem::InitHdf5ForProcess();
   CLI::App app{"demd: tumbler DEM server"};
   app.set_version_flag("--version", dem::VersionLine("demd"), "Print the version and git commit");
   app.require_subcommand(1);

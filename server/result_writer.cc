@@ -529,13 +529,15 @@ bool SyncFile(const std::string& path, bool directory) {
 
 // Everything of the result file into `tmp`.
 Status WriteHdf5(const std::string& tmp, const v1::JobSpec& spec, const SimConfig& config,
-                 const RunOutput& out) {
+                 const RunOutput& out, const Provenance* provenance) {
   H5Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) return Internal("cannot create HDF5 file " + tmp);
   AttrString(file, "format", "dem.v1.result");
   AttrInt(file, "format_version", 1);
   H5Id spec_group(H5Gcreate2(file, "spec", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   WriteSpecAttributes(spec_group, spec, "");
+  if (provenance != nullptr && !WriteProvenance(file, *provenance))
+    return Internal("cannot write /provenance in " + tmp);
   Status s = Status::Ok();
   if (config.outputs.final_particles && !out.position.empty()) s = WriteParticles(file, out);
   if (s.ok() && config.outputs.mean_fields && out.fields.nx > 0) s = WriteFields(file, out.fields);
@@ -571,14 +573,17 @@ Status WriteXdmf(const std::string& path, const MeanFields& fields) {
 }  // namespace
 
 Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const SimConfig& config,
-                       const RunOutput& out) {
+                       const RunOutput& out, const Provenance* provenance) {
   const std::string tmp = path + ".partial";
   std::error_code ec;
   std::filesystem::remove(tmp, ec);
   // Nothing that looks complete is left by a failure: the .partial goes, the target is untouched.
-  if (Status s = WriteHdf5(tmp, spec, config, out); !s.ok()) {
+  errno = 0;
+  if (Status s = WriteHdf5(tmp, spec, config, out, provenance); !s.ok()) {
+    const int cause = errno;  // HDF5 leaves the failed system call's errno
     std::filesystem::remove(tmp, ec);
-    return s;
+    return Internal("cannot write result " + path + ": " + s.message() +
+                    (cause != 0 ? std::string(" (") + std::strerror(cause) + ")" : ""));
   }
   Failpoint("result-write");  // the .partial complete, not yet renamed
   if (!SyncFile(tmp, false)) {
@@ -595,6 +600,11 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
     return Internal("cannot fsync directory " + dir + ": " + std::strerror(errno));
   if (config.outputs.mean_fields && out.fields.nx > 0) return WriteXdmf(path, out.fields);
   return Status::Ok();
+}
+
+void InitHdf5ForProcess() {
+  H5dont_atexit();
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
 }
 
 }  // namespace dem

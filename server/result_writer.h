@@ -9,14 +9,21 @@
 #include "core/run/run_simulation.h"
 #include "core/scene/sim_config.h"
 #include "dem/v1/dem.pb.h"
+#include "server/provenance.h"
 
 namespace dem {
 
 // `spec` is the effective JobSpec (every optional field set), stored under /spec.
 // Also writes XdmfPathFor(path) (when the mean fields are stored) so that ParaView opens the
 // fields: written after the .h5 is in place, through its own .partial.
+// `provenance`, when given, becomes /provenance.
 Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const SimConfig& config,
-                       const RunOutput& output);
+                       const RunOutput& output, const Provenance* provenance = nullptr);
+
+// Once per process, before any other HDF5 call: HDF5 prints no error stacks (every failure
+// becomes a Status naming the file) and runs no exit handler, which would crash on a file whose
+// close failed (a full disk); the kernel closes the descriptors.
+void InitHdf5ForProcess();
 
 // `result.h5` -> `result.xmf`, in the same directory.
 std::string XdmfPathFor(const std::string& result_path);

@@ -53,8 +53,9 @@ TEST(DataDir, ARowWithoutIdIsNotAGhostJob) {
   // What an older demd left when it crashed between the two statements of an insert.
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open((dir / "jobs.db").c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "INSERT INTO jobs(state, job) VALUES(1, x'')", nullptr, nullptr, nullptr),
-            SQLITE_OK);
+  ASSERT_EQ(
+      sqlite3_exec(db, "INSERT INTO jobs(state, job) VALUES(1, x'')", nullptr, nullptr, nullptr),
+      SQLITE_OK);
   sqlite3_close(db);
   auto q = OpenQueue(dir);
   for (const v1::Job& j : q->List(v1::JOB_STATE_UNSPECIFIED, 0)) EXPECT_FALSE(j.id().empty());
@@ -101,8 +102,7 @@ TEST(DataDir, AnUnwritableOutputFailsBeforeAnyComputation) {
   const auto t0 = std::chrono::steady_clock::now();
   const CommandResult r = RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir / "spec.json") +
                                      " --out /nonexistent-dir/r.h5 2>&1");
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("cannot write /nonexistent-dir/r.h5"), std::string::npos) << r.out;
   EXPECT_LT(secs, 5.0) << "five revolutions were not computed first";

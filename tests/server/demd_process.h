@@ -4,6 +4,7 @@
 #pragma once
 
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -22,9 +23,10 @@ namespace dem {
 
 class DemdProcess {
  public:
-  // `env`: "NAME=value" entries added to the child's environment.
+  // `env`: "NAME=value" entries added to the child's environment; `fsize_limit`: RLIMIT_FSIZE of
+  // the child in bytes (0: none), a full disk without mounting one.
   DemdProcess(const std::string& data_dir, int workers, std::vector<std::string> extra_args = {},
-              std::vector<std::string> env = {}) {
+              std::vector<std::string> env = {}, rlim_t fsize_limit = 0) {
     port_file_ = data_dir + "/port";
     log_ = data_dir + "/demd.log";
     std::filesystem::create_directories(data_dir);
@@ -34,11 +36,14 @@ class DemdProcess {
       freopen(log_.c_str(), "a", stdout);
       freopen(log_.c_str(), "a", stderr);
       for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
+      if (fsize_limit > 0) {
+        const rlimit limit{fsize_limit, fsize_limit};
+        setrlimit(RLIMIT_FSIZE, &limit);
+      }
       const std::string w = std::to_string(workers);
-      std::vector<const char*> argv = {DEMD_PATH,   "serve",          "--listen",
-                                       "127.0.0.1:0", "--data-dir",   data_dir.c_str(),
-                                       "--workers",   w.c_str(),      "--port-file",
-                                       port_file_.c_str()};
+      std::vector<const char*> argv = {DEMD_PATH,     "serve",           "--listen",  "127.0.0.1:0",
+                                       "--data-dir",  data_dir.c_str(),  "--workers", w.c_str(),
+                                       "--port-file", port_file_.c_str()};
       for (const std::string& a : extra_args) argv.push_back(a.c_str());
       argv.push_back(nullptr);
       execv(DEMD_PATH, const_cast<char* const*>(argv.data()));

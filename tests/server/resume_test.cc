@@ -38,8 +38,8 @@ std::string Trim(std::string s) {
 void ExpectSameResult(const std::string& reference, const std::string& result) {
   ASSERT_TRUE(std::filesystem::exists(result)) << result;
   for (const char* group : {"/particles", "/fields", "/trajectories", "/band", "/topography"}) {
-    const CommandResult d = RunCommand("h5diff -q " + reference + " " + result + " " + group + " " +
-                                       group + " 2>&1");
+    const CommandResult d =
+        RunCommand("h5diff -q " + reference + " " + result + " " + group + " " + group + " 2>&1");
     EXPECT_EQ(d.exit_code, 0) << group << " differs: " << d.out;
   }
   hid_t a = H5Fopen(reference.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -51,7 +51,8 @@ void ExpectSameResult(const std::string& reference, const std::string& result) {
     const double y = testing::ReadDoubleAttr(b, "summary", name);
     EXPECT_TRUE(std::memcmp(&x, &y, sizeof x) == 0) << name << ": " << x << " vs " << y;
   }
-  EXPECT_EQ(testing::ReadIntAttr(a, "summary", "steps"), testing::ReadIntAttr(b, "summary", "steps"));
+  EXPECT_EQ(testing::ReadIntAttr(a, "summary", "steps"),
+            testing::ReadIntAttr(b, "summary", "steps"));
   H5Fclose(a);
   H5Fclose(b);
 }
@@ -61,8 +62,9 @@ class ResumeTest : public ::testing::Test {
   void SetUp() override {
     std::ofstream(dir_ / "spec.json") << kSpec;
     reference_ = dir_ / "reference.h5";
-    const CommandResult r = RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "spec.json") +
-                                       " --out " + reference_ + " > " + (dir_ / "ref.log") + " 2>&1");
+    const CommandResult r =
+        RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "spec.json") + " --out " +
+                   reference_ + " > " + (dir_ / "ref.log") + " 2>&1");
     ASSERT_EQ(r.exit_code, 0) << "see " << (dir_ / "ref.log");
   }
 
@@ -76,7 +78,9 @@ class ResumeTest : public ::testing::Test {
     return Demctl(demd.address(), "status " + id + " --json").out;
   }
   std::string data() const { return dir_ / "data"; }
-  std::string CheckpointOf(const std::string& id) const { return data() + "/checkpoints/" + id + ".h5"; }
+  std::string CheckpointOf(const std::string& id) const {
+    return data() + "/checkpoints/" + id + ".h5";
+  }
 
   // Restarts demd on the data dir, waits for the job and compares its result with the reference.
   void FinishAndCompare(const std::string& id, int expected_resumes) {
@@ -87,7 +91,21 @@ class ResumeTest : public ::testing::Test {
     EXPECT_NE(json.find("SUCCEEDED"), std::string::npos) << json;
     EXPECT_NE(json.find("\"resumes\": " + std::to_string(expected_resumes)), std::string::npos)
         << json;
-    ExpectSameResult(reference_, data() + "/results/" + id + ".h5");
+    const std::string result = data() + "/results/" + id + ".h5";
+    ExpectSameResult(reference_, result);
+    // Provenance: the job, its spec hash as the server reports it, the resumes, the build.
+    hid_t f = H5Fopen(result.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    EXPECT_EQ(testing::ReadStringAttr(f, "provenance", "job_id"), id);
+    const std::string hash = testing::ReadStringAttr(f, "provenance", "spec_sha256");
+    EXPECT_EQ(hash.size(), 64u);
+    EXPECT_NE(json.find("\"spec_sha256\": \"" + hash + "\""), std::string::npos) << json;
+    EXPECT_EQ(testing::ReadIntAttr(f, "provenance", "resumes"), expected_resumes);
+    EXPECT_EQ(testing::ReadIntAttr(f, "provenance", "threads"), 1);
+    EXPECT_FALSE(testing::ReadStringAttr(f, "provenance", "git_commit").empty());
+    EXPECT_NE(testing::ReadStringAttr(f, "provenance", "spec_json").find("\"rpm\":60"),
+              std::string::npos);
+    H5Fclose(f);
     EXPECT_FALSE(std::filesystem::exists(CheckpointOf(id))) << "removed once the job ended";
     for (const auto& e : std::filesystem::directory_iterator(data() + "/results"))
       EXPECT_NE(e.path().extension(), ".partial") << e.path();
@@ -102,8 +120,9 @@ TEST_F(ResumeTest, KilledBeforeTheFirstCheckpointStartsOver) {
   {
     DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"}, {"DEMD_FAILPOINT=job-started"});
     id = Submit(demd);
-    ASSERT_TRUE(testing::WaitFor([&] { return demd.Log().find("failpoint job-started") != std::string::npos; },
-                                 seconds(30)));
+    ASSERT_TRUE(testing::WaitFor(
+        [&] { return demd.Log().find("failpoint job-started") != std::string::npos; },
+        seconds(30)));
     EXPECT_FALSE(std::filesystem::exists(CheckpointOf(id)));
     demd.Kill();
   }
@@ -149,7 +168,8 @@ TEST_F(ResumeTest, KilledMidSamplingResumesFromTheLastCheckpoint) {
 TEST_F(ResumeTest, KilledDuringTheResultWriteResumesAndWritesItAgain) {
   std::string id;
   {
-    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"}, {"DEMD_FAILPOINT=result-write"});
+    DemdProcess demd(data(), 1, {"--checkpoint-interval", "200ms"},
+                     {"DEMD_FAILPOINT=result-write"});
     id = Submit(demd);
     ASSERT_TRUE(testing::WaitFor(
         [&] { return demd.Log().find("failpoint result-write reached") != std::string::npos; },
@@ -201,8 +221,8 @@ TEST_F(ResumeTest, SigtermDrainsAtTheCurrentStepAndTheNextServerResumes) {
 TEST_F(ResumeTest, ForegroundRunCheckpointsOnSigtermAndResumes) {
   const std::string cp = dir_ / "run.h5.ckpt";
   const std::string out = dir_ / "out.h5";
-  const std::string cmd = std::string(DEMD_PATH) + " run --spec " + (dir_ / "spec.json") + " --out " +
-                          out + " --checkpoint " + cp + " --checkpoint-interval 100ms";
+  const std::string cmd = std::string(DEMD_PATH) + " run --spec " + (dir_ / "spec.json") +
+                          " --out " + out + " --checkpoint " + cp + " --checkpoint-interval 100ms";
   pid_t pid = fork();
   if (pid == 0) {
     freopen((dir_ / "run1.log").c_str(), "w", stderr);
@@ -249,8 +269,9 @@ TEST_F(ResumeTest, ForegroundRunRefusesACheckpointOfAnotherSpec) {
   std::string other = kSpec;
   other.replace(other.find("\"rpm\": 60"), 9, "\"rpm\": 30");
   std::ofstream(dir_ / "other.json") << other;
-  const CommandResult r = RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "other.json") +
-                                     " --out " + (dir_ / "y.h5") + " --checkpoint " + cp + " 2>&1");
+  const CommandResult r =
+      RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "other.json") + " --out " +
+                 (dir_ / "y.h5") + " --checkpoint " + cp + " 2>&1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("another spec"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(cp)) << "kept: the user decides";
