@@ -67,8 +67,8 @@ Provenance MakeProvenance(const std::string& job_id, const v1::JobSpec& spec,
   p.job_id = job_id;
   p.spec_json = EffectiveSpecJson(spec, config);
   p.spec_sha256 = Sha256::Hex(p.spec_json);
-  const v1::Fidelity f = spec.fidelity() == v1::FIDELITY_UNSPECIFIED ? v1::FIDELITY_REFERENCE
-                                                                      : spec.fidelity();
+  const v1::Fidelity f =
+      spec.fidelity() == v1::FIDELITY_UNSPECIFIED ? v1::FIDELITY_REFERENCE : spec.fidelity();
   p.fidelity = v1::Fidelity_Name(f).substr(sizeof("FIDELITY_") - 1);
   char host[256] = {};
   if (gethostname(host, sizeof host - 1) == 0) p.host = host;

@@ -119,8 +119,9 @@ TEST(DiskFaults, ADamagedJobsDbIsRefusedWithWhatToDo) {
       std::ofstream(db, std::ios::trunc) << std::string(8192, 'x');
     }
     std::filesystem::remove(dir / "data/port");
-    const CommandResult r = RunCommand(std::string(DEMD_PATH) + " serve --listen 127.0.0.1:0 --data-dir " +
-                                       (dir / "data") + " 2>&1");
+    const CommandResult r =
+        RunCommand(std::string(DEMD_PATH) + " serve --listen 127.0.0.1:0 --data-dir " +
+                   (dir / "data") + " 2>&1");
     EXPECT_EQ(r.exit_code, 1) << r.out;
     EXPECT_NE(r.out.find("is damaged"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("move it aside"), std::string::npos) << r.out;
