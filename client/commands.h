@@ -76,7 +76,8 @@ dem::v1::JobSpec BuildSpec(const SpecFlags& flags, std::istream* stdin_stream = 
 
 struct SubmitOptions {
   SpecFlags spec;
-  bool watch = false;  // after printing the id, watch the job as `demctl watch` does
+  bool watch = false;    // after printing the id, watch the job as `demctl watch` does
+  bool new_run = false;  // run even if an identical job already succeeded (SubmitJobRequest)
 };
 // Prints the job id alone on stdout.
 int RunSubmit(Context& ctx, const SubmitOptions& options);

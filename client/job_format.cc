@@ -206,6 +206,9 @@ std::string FormatJobSummary(const Job& job) {
   if (job.finished_unix_s() > 0) row("finished", FormatUnixTime(job.finished_unix_s()));
   if (job.attempts() > 1) row("attempts", std::to_string(job.attempts()));
   if (job.resumes() > 0) row("resumes", std::to_string(job.resumes()) + " (from its checkpoint)");
+  if (job.settled_bed_reused()) row("settling", "skipped (settled bed of an earlier job reused)");
+  if (!job.cached_from().empty())
+    row("cached", "result of the identical job " + job.cached_from() + ", not computed again");
   if (job.checkpoint_step() > 0)
     row("checkpoint", Printf("step %lld, t = %.4g s", static_cast<long long>(job.checkpoint_step()),
                              job.checkpoint_time_s()));

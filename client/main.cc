@@ -124,6 +124,9 @@ void AddJobCommands(CLI::App& app, Cli& c) {
   c.submit = app.add_subcommand("submit", "queue a job; prints its id alone on stdout");
   AddSpecFlags(c.submit, c.submit_options.spec);
   c.submit->add_flag("--watch", c.submit_options.watch, "then watch it as `demctl watch` does");
+  c.submit->add_flag("--new-run", c.submit_options.new_run,
+                     "run it even if an identical job already succeeded on this server's build "
+                     "(by default that result is returned at once, marked cached)");
 
   c.status = app.add_subcommand("status", "summary of one job");
   c.status->add_option("id", c.id, "job id")->required();

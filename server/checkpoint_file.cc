@@ -192,6 +192,7 @@ Status WriteHeader(hid_t file, const CheckpointHeader& h) {
   WriteStringAttr(g, "spec_sha256", h.spec_sha256);
   WriteStringAttr(g, "version", h.version);
   WriteStringAttr(g, "written_utc", h.written_utc);
+  WriteStringAttr(g, "bed_key", h.bed_key);
   for (auto [name, value] : {std::pair<const char*, const int64_t*>{"threads", &h.threads},
                              {"resumes", &h.resumes},
                              {"step", &h.step},
@@ -258,6 +259,7 @@ StatusOr<std::unique_ptr<CheckpointReader>> CheckpointReader::Open(const std::st
                          ReadStringAttr(g, "spec_sha256", &r->header_.spec_sha256) &&
                          ReadStringAttr(g, "version", &r->header_.version) &&
                          ReadStringAttr(g, "written_utc", &r->header_.written_utc) &&
+                         ReadStringAttr(g, "bed_key", &r->header_.bed_key) &&
                          ReadScalarAttr(g, "threads", H5T_NATIVE_INT64, &r->header_.threads) &&
                          ReadScalarAttr(g, "resumes", H5T_NATIVE_INT64, &r->header_.resumes) &&
                          ReadScalarAttr(g, "step", H5T_NATIVE_INT64, &r->header_.step) &&

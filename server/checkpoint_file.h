@@ -27,6 +27,7 @@ struct CheckpointHeader {
   double time_s = 0.0;
   std::string version;      // demd's VersionLine
   std::string written_utc;  // ISO 8601
+  std::string bed_key;      // SettledBedKey of the job: which jobs may share its settled bed
   Provenance provenance;    // written as /provenance (not read back)
 };
 

@@ -5,7 +5,7 @@
 namespace dem {
 
 Status DemServiceHandler::SubmitJob(const v1::SubmitJobRequest& req, v1::SubmitJobResponse* resp) {
-  StatusOr<v1::Job> job = queue_->Submit(req.spec());
+  StatusOr<v1::Job> job = queue_->Submit(req.spec(), req.new_run());
   if (!job.ok()) return job.status();
   *resp->mutable_job() = std::move(*job);
   return Status::Ok();

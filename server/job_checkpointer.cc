@@ -31,11 +31,29 @@ StatusOr<double> ParseDurationSeconds(std::string_view text) {
   return value * scale;
 }
 
+std::string SettledBedKey(const SimConfig& c) {
+  std::string text;
+  char buf[64];
+  for (double v : {c.tumbler_radius, c.fill, c.roughness, c.d, c.polydispersity, c.packing,
+                   c.density, c.restitution, c.friction, c.wall_friction, c.collision_time,
+                   c.dt_fraction, c.settle_time}) {
+    std::snprintf(buf, sizeof buf, "%a,", v);  // exact: every bit of the value
+    text += buf;
+  }
+  text += std::to_string(c.seed) + "," + std::to_string(c.threads) + "," +
+          std::string(GitCommit()) + "," + std::string(IsaLevel());
+  return Sha256::Hex(text);
+}
+
 JobCheckpointer::JobCheckpointer(std::string path, double interval_s, std::string job_id,
-                                 const v1::JobSpec& spec, const SimConfig& config)
+                                 const v1::JobSpec& spec, const SimConfig& config,
+                                 std::string beds_dir)
     : path_(std::move(path)),
       interval_s_(interval_s),
       last_save_(std::chrono::steady_clock::now()) {
+  header_.bed_key = SettledBedKey(config);
+  if (!beds_dir.empty())
+    bed_path_ = (std::filesystem::path(beds_dir) / (header_.bed_key + ".h5")).string();
   header_.provenance = MakeProvenance(job_id, spec, config);
   header_.job_id = std::move(job_id);
   header_.spec_json = header_.provenance.spec_json;
@@ -61,6 +79,24 @@ std::unique_ptr<CheckpointReader> JobCheckpointer::OpenForResume() {
     return nullptr;
   }
   resumes_ = h.resumes + 1;
+  last_step_ = h.step;
+  last_time_s_ = h.time_s;
+  return std::move(*r);
+}
+
+std::unique_ptr<CheckpointReader> JobCheckpointer::OpenSettledBed() {
+  if (bed_path_.empty()) return nullptr;
+  StatusOr<std::unique_ptr<CheckpointReader>> r = CheckpointReader::Open(bed_path_);
+  if (!r.ok()) {
+    if (r.status().code() != StatusCode::kNotFound)
+      spdlog::warn("settled bed {} not used: {}", bed_path_, r.status().message());
+    return nullptr;
+  }
+  const CheckpointHeader& h = (*r)->header();
+  if (h.bed_key != header_.bed_key || h.phase != static_cast<int64_t>(RunPhase::kWarmup)) {
+    spdlog::warn("settled bed {} not used: key or phase differ", bed_path_);
+    return nullptr;
+  }
   last_step_ = h.step;
   last_time_s_ = h.time_s;
   return std::move(*r);
@@ -93,8 +129,29 @@ void JobCheckpointer::Save(RunState& state) {
   ++saves_;
   last_step_ = h.step;
   last_time_s_ = h.time_s;
+  if (!bed_path_.empty() && state.phase() == RunPhase::kWarmup && state.at_phase_start())
+    ShareSettledBed();
   spdlog::info("checkpoint of job {}: step {} (t = {:.6g} s) in {:.3f} s", h.job_id, h.step,
                h.time_s, secs);
+}
+
+// The checkpoint just written at the start of the warm-up is the settled bed: linked (or copied)
+// into the beds dir under its key, atomically, unless another job got there first.
+void JobCheckpointer::ShareSettledBed() {
+  std::error_code ec;
+  if (std::filesystem::exists(bed_path_, ec)) return;
+  std::filesystem::create_directories(std::filesystem::path(bed_path_).parent_path(), ec);
+  const std::string tmp = bed_path_ + ".tmp";
+  std::filesystem::remove(tmp, ec);
+  std::filesystem::create_hard_link(path_, tmp, ec);
+  if (ec) std::filesystem::copy_file(path_, tmp, ec);
+  if (!ec) std::filesystem::rename(tmp, bed_path_, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    spdlog::warn("settled bed of job {} not shared: {}", header_.job_id, ec.message());
+    return;
+  }
+  spdlog::info("settled bed of job {} shared as {}", header_.job_id, bed_path_);
 }
 
 void JobCheckpointer::Remove() {

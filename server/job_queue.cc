@@ -13,6 +13,7 @@
 #include "server/job_checkpointer.h"
 #include "server/job_runner.h"
 #include "server/provenance.h"
+#include "server/result_writer.h"
 
 namespace dem {
 
@@ -191,7 +192,7 @@ std::string JobQueue::ResultPath(const std::string& id) const {
 int64_t JobQueue::LargestIdOnDisk() const {
   namespace fs = std::filesystem;
   int64_t largest = 0;
-  for (const char* dir : {"results", "checkpoints"}) {
+  for (const char* dir : {"results", "checkpoints", "beds"}) {
     std::error_code ec;
     for (const fs::directory_entry& e :
          fs::directory_iterator(fs::path(options_.data_dir) / dir, ec)) {
@@ -243,7 +244,46 @@ void JobQueue::SetState(Entry& entry, v1::JobState state, const std::string& mes
   if (!s.ok()) spdlog::error("job {}: {}", entry.job.id(), s.message());
 }
 
-StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
+const JobQueue::Entry* JobQueue::FindFinishedTwin(const std::string& spec_sha256) const {
+  for (const auto& [id, e] : jobs_) {
+    const v1::Job& j = e->job;
+    std::error_code ec;
+    if (j.state() == v1::JOB_STATE_SUCCEEDED && j.spec_sha256() == spec_sha256 &&
+        j.engine_build() == EngineBuildId() && std::filesystem::exists(ResultPath(id), ec))
+      return e.get();
+  }
+  return nullptr;
+}
+
+bool JobQueue::TakeCachedResult(Entry& entry, const Entry& twin) {
+  namespace fs = std::filesystem;
+  const std::string id = entry.job.id(), from = twin.job.id();
+  for (auto [src, dst] : {std::pair{ResultPath(from), ResultPath(id)},
+                          std::pair{XdmfPathFor(ResultPath(from)), XdmfPathFor(ResultPath(id))}}) {
+    std::error_code ec;
+    if (!fs::exists(src, ec)) continue;
+    fs::create_hard_link(src, dst, ec);
+    if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
+    if (ec) {
+      spdlog::warn("job {}: cannot reuse the result of {} ({}); running it", id, from,
+                   ec.message());
+      return false;
+    }
+  }
+  v1::Job& job = entry.job;
+  job.set_cached_from(from);
+  job.set_engine_build(twin.job.engine_build());
+  job.set_result_size_bytes(twin.job.result_size_bytes());
+  job.set_result_sha256(twin.job.result_sha256());
+  job.set_particle_count(twin.job.particle_count());
+  job.set_wall_particle_count(twin.job.wall_particle_count());
+  *job.mutable_progress() = twin.job.progress();
+  SetState(entry, v1::JOB_STATE_SUCCEEDED, "");
+  spdlog::info("job {}: the result of the identical job {} returned (cached)", id, from);
+  return true;
+}
+
+StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, bool new_run) {
   StatusOr<SimConfig> config = SpecToConfig(spec, options_.limits);
   if (!config.ok()) return config.status();
   auto entry = std::make_shared<Entry>();
@@ -263,6 +303,10 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec) {
   Status s = store_->Insert(&job);
   if (!s.ok()) return s;
   jobs_[job.id()] = entry;
+  if (!new_run) {
+    const Entry* twin = FindFinishedTwin(job.spec_sha256());
+    if (twin != nullptr && TakeCachedResult(*entry, *twin)) return job;
+  }
   pending_.push_back(job.id());
   work_cv_.notify_one();
   spdlog::info("job {} queued: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(),
@@ -370,6 +414,7 @@ void JobQueue::WorkerLoop() {
       entry = jobs_.at(pending_.front());
       pending_.pop_front();
       entry->job.set_attempts(entry->job.attempts() + 1);
+      entry->job.set_engine_build(EngineBuildId());
       SetState(*entry, v1::JOB_STATE_RUNNING, "");
     }
     RunOne(entry);
@@ -380,8 +425,11 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
   const std::string id = entry->job.id();
   spdlog::info("job {} started (attempt {}, {} threads)", id, entry->job.attempts(),
                entry->config.threads);
+  const std::string beds = options_.share_settled_beds
+                               ? (std::filesystem::path(options_.data_dir) / "beds").string()
+                               : "";
   JobCheckpointer checkpointer(CheckpointPath(id), options_.checkpoint_interval_s, id,
-                               entry->job.spec(), entry->config);
+                               entry->job.spec(), entry->config, beds);
   std::unique_ptr<CheckpointReader> resume = checkpointer.OpenForResume();
   if (resume) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -396,6 +444,18 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
     PushEvent(*entry, std::move(ev));
     (void)store_->Update(entry->job);
     spdlog::info("job {}: {}", id, entry->events.back().message());
+  }
+  if (!resume) {
+    resume = checkpointer.OpenSettledBed();
+    if (resume) {
+      std::lock_guard<std::mutex> lock(mu_);
+      entry->job.set_settled_bed_reused(true);
+      v1::JobEvent ev;
+      ev.set_state(v1::JOB_STATE_RUNNING);
+      ev.set_message("settling skipped: settled bed " + checkpointer.bed_path() + " reused");
+      PushEvent(*entry, std::move(ev));
+      spdlog::info("job {}: {}", id, entry->events.back().message());
+    }
   }
   Failpoint("job-started");  // RUNNING, nothing computed or saved yet
   Observer observer(this, entry.get(), &checkpointer);

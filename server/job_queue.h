@@ -31,6 +31,9 @@ struct JobQueueOptions {
   // Wall time between checkpoints of a running job (DATA_DIR/checkpoints/ID.h5); each phase
   // change and a shutdown also write one.
   double checkpoint_interval_s = 600.0;
+  // Settled beds shared between jobs that differ only in rpm, warm-up or window
+  // (DATA_DIR/beds/<SettledBedKey>.h5): such a job skips settling, bit-identically.
+  bool share_settled_beds = true;
 };
 
 class JobQueue {
@@ -45,7 +48,9 @@ class JobQueue {
   // server on this data dir runs them again.
   void Shutdown();
 
-  StatusOr<v1::Job> Submit(const v1::JobSpec& spec);
+  // `new_run`: run even when an identical job already succeeded on this build (else that job's
+  // result is returned at once, as a new SUCCEEDED job marked cached_from).
+  StatusOr<v1::Job> Submit(const v1::JobSpec& spec, bool new_run = false);
   StatusOr<v1::Job> Get(const std::string& id) const;
   // Newest first; `state` UNSPECIFIED lists all; `limit` <= 0 means 1000.
   std::vector<v1::Job> List(v1::JobState state, int limit) const;
@@ -81,6 +86,11 @@ class JobQueue {
   void SetState(Entry& entry, v1::JobState state, const std::string& message);
   std::string ResultPath(const std::string& id) const;
   std::string CheckpointPath(const std::string& id) const;
+  // A SUCCEEDED job of this build with this spec hash whose result file exists. Requires mu_.
+  const Entry* FindFinishedTwin(const std::string& spec_sha256) const;
+  // Gives the new job `twin`'s result (hard link, else copy) and marks it SUCCEEDED; false when
+  // the file cannot be linked or copied. Requires mu_.
+  bool TakeCachedResult(Entry& entry, const Entry& twin);
   // At start, before any worker: what a killed write left behind (results/*.partial,
   // checkpoints/*.tmp). No file of a complete result or checkpoint has either suffix.
   void RemoveLeftovers() const;

@@ -31,7 +31,7 @@ int HardwareThreads() { return std::max(1u, std::thread::hardware_concurrency())
 
 int Serve(const std::string& listen, const std::string& data_dir, int workers,
           int64_t max_particles, int64_t max_wall_particles, const std::string& port_file,
-          double checkpoint_interval_s) {
+          double checkpoint_interval_s, bool share_settled_beds) {
   // Block the stop signals in every thread; the main thread waits for them with sigwait below.
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
@@ -43,6 +43,7 @@ int Serve(const std::string& listen, const std::string& data_dir, int workers,
   options.data_dir = data_dir;
   options.workers = workers;
   options.checkpoint_interval_s = checkpoint_interval_s;
+  options.share_settled_beds = share_settled_beds;
   options.limits.max_bed_particles = max_particles;
   options.limits.max_wall_particles = max_wall_particles;
   // Each job's default share of the cores, so that N workers never oversubscribe them.
@@ -130,6 +131,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   serve->add_option("--port-file", port_file, "Write the bound port to this file once listening");
 
+  bool no_bed_sharing = false;
+  serve->add_flag("--no-bed-sharing", no_bed_sharing,
+                  "Do not share settled beds between jobs (DATA_DIR/beds/; on by default)");
   std::string serve_interval = "10min";
   serve
       ->add_option("--checkpoint-interval", serve_interval,
@@ -171,7 +175,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (*serve)
-    return Serve(listen, data_dir, workers, max_particles, max_wall, port_file, *interval);
+    return Serve(listen, data_dir, workers, max_particles, max_wall, port_file, *interval,
+                 !no_bed_sharing);
   fg.checkpoint_interval_s = *interval;
   return dem::RunForeground(fg);
 }

@@ -61,6 +61,14 @@ std::string EffectiveSpecJson(const v1::JobSpec& spec, const SimConfig& config) 
   return json;
 }
 
+const std::string& EngineBuildId() {
+  static const std::string id = [] {
+    StatusOr<std::string> sha = Sha256HexOfFile("/proc/self/exe");
+    return sha.ok() ? sha->substr(0, 16) : std::string("unknown");
+  }();
+  return id;
+}
+
 Provenance MakeProvenance(const std::string& job_id, const v1::JobSpec& spec,
                           const SimConfig& config) {
   Provenance p;
@@ -85,6 +93,7 @@ bool WriteProvenance(int64_t file, const Provenance& p) {
   StringAttr(g, "compiler", std::string(Compiler()));
   StringAttr(g, "isa_level", std::string(IsaLevel()));
   StringAttr(g, "build_type", std::string(BuildType()));
+  StringAttr(g, "engine_build", EngineBuildId());
   StringAttr(g, "host", p.host);
   IntAttr(g, "threads", p.threads);
   StringAttr(g, "start_utc", p.start_utc);

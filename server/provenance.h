@@ -30,6 +30,9 @@ std::string EffectiveSpecJson(const v1::JobSpec& spec, const SimConfig& config);
 Provenance MakeProvenance(const std::string& job_id, const v1::JobSpec& spec,
                           const SimConfig& config);
 std::string UtcNow();
+// This executable's identity: the first 16 hex digits of the SHA-256 of /proc/self/exe (computed
+// once). Results of equal specs are bit-identical only on the same build.
+const std::string& EngineBuildId();
 
 // Writes /provenance (attributes) into an open HDF5 file; false if the group cannot be made.
 bool WriteProvenance(int64_t file, const Provenance& p);

@@ -13,6 +13,7 @@ int RunSubmit(Context& ctx, const SubmitOptions& options) {
   } catch (const UsageError& e) {
     return Fail(ctx, e.what(), kExitUsage);
   }
+  request.set_new_run(options.new_run);
   grpc::ClientContext call;
   SetDeadline(ctx, call);
   dem::v1::SubmitJobResponse response;

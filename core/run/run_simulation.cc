@@ -123,6 +123,9 @@ class JobRun : public RunState {
 
   void Visit(Archive& ar) override;
   RunPhase phase() const override { return driver_->phase(); }
+  bool at_phase_start() const override {
+    return driver_->phase_steps() == 0 && driver_->chunk_steps() == 0;
+  }
   int64_t step() const override { return world_.step_count(); }
   double time() const override { return world_.time(); }
 
@@ -168,15 +171,17 @@ Status JobRun::Restore(Archive& ar) {
 }
 
 // The header says which job the checkpoint belongs to: a checkpoint of another scene or protocol
-// is refused field by field.
+// is refused field by field. A settled bed (saved at the start of the warm-up) may come from a job
+// with another rpm or window: the steps to come are then this job's.
 void JobRun::Visit(Archive& ar) {
+  int64_t saved_warm = warm_steps_, saved_sample = sample_steps_;
   {
     ArchiveGroup g(ar, "job");
+    ar.Field("warm_steps", saved_warm);
+    ar.Field("sample_steps", saved_sample);
     for (auto [name, value] :
          {std::pair<const char*, int64_t>{"bed_particles", scene_.bed_particles},
-          {"settle_steps", settle_steps_},
-          {"warm_steps", warm_steps_},
-          {"sample_steps", sample_steps_}}) {
+          {"settle_steps", settle_steps_}}) {
       int64_t saved = value;
       ar.Field(name, saved);
       if (ar.loading() && saved != value)
@@ -196,6 +201,14 @@ void JobRun::Visit(Archive& ar) {
   {
     ArchiveGroup g(ar, "protocol");
     driver_->Visit(ar);
+  }
+  if (ar.loading() && ar.ok()) {
+    const bool bed = driver_->phase() == RunPhase::kWarmup && at_phase_start();
+    if (!bed && (saved_warm != warm_steps_ || saved_sample != sample_steps_))
+      ar.Fail("warm_steps/sample_steps = " + std::to_string(saved_warm) + "/" +
+              std::to_string(saved_sample) + " in the checkpoint, " + std::to_string(warm_steps_) +
+              "/" + std::to_string(sample_steps_) + " for this job");
+    if (bed) driver_->set_total_steps(world_.step_count() + warm_steps_ + sample_steps_);
   }
   if (!ar.ok() || driver_->phase() != RunPhase::kSampling) return;
   ArchiveGroup g(ar, "sampling");

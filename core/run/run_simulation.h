@@ -37,6 +37,9 @@ class RunState {
   virtual ~RunState() = default;
   virtual void Visit(Archive& ar) = 0;
   virtual RunPhase phase() const = 0;
+  // True at the very start of phase(): the warm-up's start is the settled bed, which jobs that
+  // differ only in rpm or window can share.
+  virtual bool at_phase_start() const = 0;
   virtual int64_t step() const = 0;
   virtual double time() const = 0;
 };

@@ -81,6 +81,7 @@ class StepDriver {
   }
   RunPhase phase() const { return phase_; }
   int64_t phase_steps() const { return taken_; }
+  int64_t chunk_steps() const { return chunk_done_; }
   // The counters, extremes and the position in the current phase, for checkpoints. After a
   // restore the progress rate counts from the restored step.
   void Visit(Archive& ar);

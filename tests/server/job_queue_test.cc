@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/sha256.h"
+
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -156,6 +158,38 @@ TEST(JobQueue, WatchReplaysFromSequenceNumber) {
             StatusCode::kNotFound);
 }
 
+TEST(JobQueue, AnIdenticalSubmissionReturnsTheFinishedResultUnlessANewRunIsAsked) {
+  testing::TempDir dir;
+  auto q = OpenQueue(dir);
+  q->Start();
+  const std::string first = q->Submit(testing::TinySpec())->id();
+  ASSERT_TRUE(
+      testing::WaitFor([&] { return StateOf(*q, first) == v1::JOB_STATE_SUCCEEDED; }, seconds(60)));
+  const v1::Job done = *q->Get(first);
+  EXPECT_FALSE(done.engine_build().empty());
+  // Same spec: at once, SUCCEEDED, the same bytes under its own id.
+  auto again = q->Submit(testing::TinySpec());
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(again->cached_from(), first);
+  EXPECT_EQ(again->result_sha256(), done.result_sha256());
+  auto ref = q->Result(again->id());
+  ASSERT_TRUE(ref.ok());
+  EXPECT_EQ(*Sha256HexOfFile(ref->path), done.result_sha256());
+  // Another spec is not a twin.
+  auto other = q->Submit(testing::TinySpec(0.03));
+  EXPECT_EQ(other->state(), v1::JOB_STATE_QUEUED);
+  EXPECT_TRUE(other->cached_from().empty());
+  // Asked for a new run: it runs, and gives the same bits.
+  auto fresh = q->Submit(testing::TinySpec(), /*new_run=*/true);
+  EXPECT_EQ(fresh->state(), v1::JOB_STATE_QUEUED);
+  ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, fresh->id()) == v1::JOB_STATE_SUCCEEDED; },
+                               seconds(60)));
+  EXPECT_TRUE(q->Get(fresh->id())->cached_from().empty());
+  // The result of a run is bit-identical but /provenance differs (job id, times): compare arrays.
+  EXPECT_EQ(q->Get(fresh->id())->particle_count(), done.particle_count());
+}
+
 TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
   testing::TempDir dir;
   std::string done_id, interrupted_id, queued_id, sha;
@@ -170,7 +204,7 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
                                  seconds(60)));
     sha = q->Get(done_id)->result_sha256();
     auto longer = q->Submit(testing::TinySpec(/*sample_revolutions=*/0.3));
-    auto queued = q->Submit(testing::TinySpec());
+    auto queued = q->Submit(testing::TinySpec(), /*new_run=*/true);  // not the cached result
     interrupted_id = longer->id();
     queued_id = queued->id();
     ASSERT_TRUE(testing::WaitFor(

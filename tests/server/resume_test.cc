@@ -218,6 +218,35 @@ TEST_F(ResumeTest, SigtermDrainsAtTheCurrentStepAndTheNextServerResumes) {
   FinishAndCompare(id, 1);
 }
 
+TEST_F(ResumeTest, AJobOfAnotherRpmReusesTheSettledBedBitForBit) {
+  std::string other = kSpec;
+  other.replace(other.find("\"rpm\": 60"), 9, "\"rpm\": 45");
+  std::ofstream(dir_ / "rpm45.json") << other;
+  const std::string fresh = dir_ / "rpm45-fresh.h5";
+  ASSERT_EQ(RunCommand(std::string(DEMD_PATH) + " run --spec " + (dir_ / "rpm45.json") + " --out " +
+                       fresh + " > /dev/null 2>&1")
+                .exit_code,
+            0);
+  DemdProcess demd(data(), 1);
+  const std::string first = Submit(demd);  // rpm 60: settles, shares its bed
+  ASSERT_EQ(Demctl(demd.address(), "watch " + first + " > /dev/null").exit_code, 0);
+  EXPECT_EQ(Status(demd, first).find("\"settled_bed_reused\": true"), std::string::npos);
+  const std::string second =
+      Trim(Demctl(demd.address(), "submit --spec " + (dir_ / "rpm45.json")).out);
+  ASSERT_EQ(Demctl(demd.address(), "watch " + second + " > /dev/null").exit_code, 0);
+  EXPECT_NE(Status(demd, second).find("\"settled_bed_reused\": true"), std::string::npos)
+      << Status(demd, second);
+  ExpectSameResult(fresh, data() + "/results/" + second + ".h5");
+  // Another wall settles afresh.
+  std::string rough = kSpec;
+  rough.replace(rough.find("\"roughness\": 0.004"), 18, "\"roughness\": 0.003");
+  std::ofstream(dir_ / "rough.json") << rough;
+  const std::string third =
+      Trim(Demctl(demd.address(), "submit --spec " + (dir_ / "rough.json")).out);
+  ASSERT_EQ(Demctl(demd.address(), "watch " + third + " > /dev/null").exit_code, 0);
+  EXPECT_EQ(Status(demd, third).find("\"settled_bed_reused\": true"), std::string::npos);
+}
+
 TEST_F(ResumeTest, ForegroundRunCheckpointsOnSigtermAndResumes) {
   const std::string cp = dir_ / "run.h5.ckpt";
   const std::string out = dir_ / "out.h5";
