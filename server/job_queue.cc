@@ -179,6 +179,7 @@ void JobQueue::Shutdown() {
     shutting_down_ = true;
     interrupt_ = true;
   }
+  Failpoint("drain");  // submissions refused, running jobs told to save
   work_cv_.notify_all();
   event_cv_.notify_all();
   for (std::thread& t : workers_) t.join();

@@ -62,6 +62,7 @@ class DemdProcess {
   int Kill() { return Signal(SIGKILL); }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   // The log so far (stdout and stderr).
   std::string Log() const {
     std::ifstream in(log_);

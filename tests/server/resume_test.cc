@@ -247,6 +247,23 @@ TEST_F(ResumeTest, AJobOfAnotherRpmReusesTheSettledBedBitForBit) {
   EXPECT_EQ(Status(demd, third).find("\"settled_bed_reused\": true"), std::string::npos);
 }
 
+TEST_F(ResumeTest, ADrainingServerRefusesSubmissionsAndStillAnswers) {
+  DemdProcess demd(data(), 1, {}, {"DEMD_FAILPOINT=drain"});
+  const std::string id = Submit(demd);
+  ASSERT_EQ(Demctl(demd.address(), "watch " + id + " > /dev/null").exit_code, 0);
+  const pid_t pid = demd.pid();
+  kill(pid, SIGTERM);  // the drain blocks at its failpoint: the server stays in it
+  ASSERT_TRUE(testing::WaitFor(
+      [&] { return demd.Log().find("failpoint drain reached") != std::string::npos; },
+      seconds(30)));
+  const CommandResult refused =
+      Demctl(demd.address(), "submit --spec " + (dir_ / "spec.json") + " --new-run 2>&1");
+  EXPECT_EQ(refused.exit_code, 3) << refused.out;  // UNAVAILABLE
+  EXPECT_NE(refused.out.find("shutting down"), std::string::npos) << refused.out;
+  EXPECT_NE(Status(demd, id).find("SUCCEEDED"), std::string::npos) << "reads still answered";
+  demd.Kill();
+}
+
 TEST_F(ResumeTest, ForegroundRunCheckpointsOnSigtermAndResumes) {
   const std::string cp = dir_ / "run.h5.ckpt";
   const std::string out = dir_ / "out.h5";
