@@ -1,6 +1,8 @@
 #include "server/checkpoint_file.h"
 
+#include "server/durable_file.h"
 #include "server/failpoint.h"
+#include "server/hdf5_attributes.h"
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -64,29 +66,6 @@ struct H5Type<uint64_t> {
   static hid_t File() { return H5T_STD_U64LE; }
 };
 
-void WriteScalarAttr(hid_t obj, const char* name, hid_t mem, hid_t file, const void* value) {
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(obj, name, file, space, H5P_DEFAULT, H5P_DEFAULT);
-  if (a >= 0) {
-    H5Awrite(a, mem, value);
-    H5Aclose(a);
-  }
-  H5Sclose(space);
-}
-
-void WriteStringAttr(hid_t obj, const char* name, const std::string& value) {
-  const hid_t type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, value.empty() ? 1 : value.size());
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT);
-  if (a >= 0) {
-    H5Awrite(a, type, value.empty() ? "" : value.c_str());
-    H5Aclose(a);
-  }
-  H5Sclose(space);
-  H5Tclose(type);
-}
-
 bool ReadStringAttr(hid_t obj, const char* name, std::string* out) {
   if (H5Aexists(obj, name) <= 0) return false;
   const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
@@ -148,7 +127,7 @@ class Writer : public Archive {
   template <class T>
   void Scalar(const char* name, T& v) {
     if (groups_.back() < 0) return;
-    WriteScalarAttr(groups_.back(), name, H5Type<T>::Mem(), H5Type<T>::File(), &v);
+    WriteScalarAttribute(groups_.back(), name, H5Type<T>::Mem(), H5Type<T>::File(), &v);
   }
   template <class T>
   void Array(const char* name, std::vector<T>& v, size_t per_row) {
@@ -173,32 +152,23 @@ std::string Errno(const std::string& what, const std::string& path) {
   return what + " " + path + ": " + std::strerror(errno);
 }
 
-// fsync of a file or directory by path.
-bool SyncPath(const std::string& path, bool directory) {
-  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
-  if (fd < 0) return false;
-  const bool ok = ::fsync(fd) == 0;
-  ::close(fd);
-  return ok;
-}
-
 Status WriteHeader(hid_t file, const CheckpointHeader& h) {
   const hid_t g = H5Gcreate2(file, "checkpoint", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   if (g < 0) return Internal("cannot create /checkpoint");
-  WriteStringAttr(g, "format", kFormat);
-  WriteScalarAttr(g, "format_version", H5T_NATIVE_INT64, H5T_STD_I64LE, &kFormatVersion);
-  WriteStringAttr(g, "job_id", h.job_id);
-  WriteStringAttr(g, "spec_json", h.spec_json);
-  WriteStringAttr(g, "spec_sha256", h.spec_sha256);
-  WriteStringAttr(g, "version", h.version);
-  WriteStringAttr(g, "written_utc", h.written_utc);
-  WriteStringAttr(g, "bed_key", h.bed_key);
+  WriteStringAttribute(g, "format", kFormat);
+  WriteScalarAttribute(g, "format_version", H5T_NATIVE_INT64, H5T_STD_I64LE, &kFormatVersion);
+  WriteStringAttribute(g, "job_id", h.job_id);
+  WriteStringAttribute(g, "spec_json", h.spec_json);
+  WriteStringAttribute(g, "spec_sha256", h.spec_sha256);
+  WriteStringAttribute(g, "version", h.version);
+  WriteStringAttribute(g, "written_utc", h.written_utc);
+  WriteStringAttribute(g, "bed_key", h.bed_key);
   for (auto [name, value] : {std::pair<const char*, const int64_t*>{"threads", &h.threads},
                              {"resumes", &h.resumes},
                              {"step", &h.step},
                              {"phase", &h.phase}})
-    WriteScalarAttr(g, name, H5T_NATIVE_INT64, H5T_STD_I64LE, value);
-  WriteScalarAttr(g, "time_s", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, &h.time_s);
+    WriteScalarAttribute(g, name, H5T_NATIVE_INT64, H5T_STD_I64LE, value);
+  WriteScalarAttribute(g, "time_s", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, &h.time_s);
   H5Gclose(g);
   return Status::Ok();
 }
@@ -220,7 +190,7 @@ Status WriteFile(const std::string& tmp, const CheckpointHeader& header, RunStat
   }
   if (s.ok()) {
     const int64_t complete = 1;
-    WriteScalarAttr(file, "complete", H5T_NATIVE_INT64, H5T_STD_I64LE, &complete);
+    WriteScalarAttribute(file, "complete", H5T_NATIVE_INT64, H5T_STD_I64LE, &complete);
   }
   if (H5Fclose(file) < 0 && s.ok()) s = Internal(Errno("cannot close", tmp));
   return s;
@@ -233,10 +203,10 @@ Status WriteCheckpoint(const std::string& path, const CheckpointHeader& header, 
   const std::string tmp = path + ".tmp";
   const std::string dir = std::filesystem::path(path).parent_path().string();
   Status s = WriteFile(tmp, header, state);
-  if (s.ok() && !SyncPath(tmp, false)) s = Internal(Errno("cannot fsync", tmp));
+  if (s.ok() && !FsyncPath(tmp, false)) s = Internal(Errno("cannot fsync", tmp));
   if (s.ok() && std::rename(tmp.c_str(), path.c_str()) != 0)
     s = Internal(Errno("cannot rename " + tmp + " to", path));
-  if (s.ok() && !SyncPath(dir.empty() ? "." : dir, true))
+  if (s.ok() && !FsyncPath(dir.empty() ? "." : dir, true))
     s = Internal(Errno("cannot fsync directory", dir));
   if (!s.ok()) ::unlink(tmp.c_str());
   return s;

@@ -9,36 +9,10 @@
 
 #include "common/sha256.h"
 #include "common/version.h"
+#include "server/hdf5_attributes.h"
 #include "server/spec_validation.h"
 
 namespace dem {
-namespace {
-
-void StringAttr(hid_t obj, const char* name, const std::string& value) {
-  const hid_t type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, value.empty() ? 1 : value.size());
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT);
-  if (a >= 0) {
-    H5Awrite(a, type, value.c_str());
-    H5Aclose(a);
-  }
-  H5Sclose(space);
-  H5Tclose(type);
-}
-
-void IntAttr(hid_t obj, const char* name, int64_t value) {
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(obj, name, H5T_STD_I64LE, space, H5P_DEFAULT, H5P_DEFAULT);
-  if (a >= 0) {
-    H5Awrite(a, H5T_NATIVE_INT64, &value);
-    H5Aclose(a);
-  }
-  H5Sclose(space);
-}
-
-}  // namespace
-
 std::string UtcNow() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -88,21 +62,21 @@ Provenance MakeProvenance(const std::string& job_id, const v1::JobSpec& spec,
 bool WriteProvenance(int64_t file, const Provenance& p) {
   const hid_t g = H5Gcreate2(file, "provenance", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   if (g < 0) return false;
-  StringAttr(g, "demd_version", std::string(ProjectVersion()));
-  StringAttr(g, "git_commit", std::string(GitCommit()));
-  StringAttr(g, "compiler", std::string(Compiler()));
-  StringAttr(g, "isa_level", std::string(IsaLevel()));
-  StringAttr(g, "build_type", std::string(BuildType()));
-  StringAttr(g, "engine_build", EngineBuildId());
-  StringAttr(g, "host", p.host);
-  IntAttr(g, "threads", p.threads);
-  StringAttr(g, "start_utc", p.start_utc);
-  StringAttr(g, "end_utc", p.end_utc);
-  StringAttr(g, "job_id", p.job_id);
-  StringAttr(g, "spec_json", p.spec_json);
-  StringAttr(g, "spec_sha256", p.spec_sha256);
-  StringAttr(g, "fidelity", p.fidelity);
-  IntAttr(g, "resumes", p.resumes);
+  WriteStringAttribute(g, "demd_version", std::string(ProjectVersion()));
+  WriteStringAttribute(g, "git_commit", std::string(GitCommit()));
+  WriteStringAttribute(g, "compiler", std::string(Compiler()));
+  WriteStringAttribute(g, "isa_level", std::string(IsaLevel()));
+  WriteStringAttribute(g, "build_type", std::string(BuildType()));
+  WriteStringAttribute(g, "engine_build", EngineBuildId());
+  WriteStringAttribute(g, "host", p.host);
+  WriteInt64Attribute(g, "threads", p.threads);
+  WriteStringAttribute(g, "start_utc", p.start_utc);
+  WriteStringAttribute(g, "end_utc", p.end_utc);
+  WriteStringAttribute(g, "job_id", p.job_id);
+  WriteStringAttribute(g, "spec_json", p.spec_json);
+  WriteStringAttribute(g, "spec_sha256", p.spec_sha256);
+  WriteStringAttribute(g, "fidelity", p.fidelity);
+  WriteInt64Attribute(g, "resumes", p.resumes);
   H5Gclose(g);
   return true;
 }

@@ -1,5 +1,6 @@
 #include "server/result_writer.h"
 
+#include "server/durable_file.h"
 #include "server/failpoint.h"
 
 #include <fcntl.h>
@@ -518,15 +519,6 @@ void WriteSummary(hid_t file, const RunOutput& out) {
   AttrInt(sum, "complete", 1);
 }
 
-// fsync of a file or directory by path: the result is on disk before its name says so.
-bool SyncFile(const std::string& path, bool directory) {
-  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
-  if (fd < 0) return false;
-  const bool ok = ::fsync(fd) == 0;
-  ::close(fd);
-  return ok;
-}
-
 // Everything of the result file into `tmp`.
 Status WriteHdf5(const std::string& tmp, const v1::JobSpec& spec, const SimConfig& config,
                  const RunOutput& out, const Provenance* provenance) {
@@ -586,7 +578,7 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
                     (cause != 0 ? std::string(" (") + std::strerror(cause) + ")" : ""));
   }
   Failpoint("result-write");  // the .partial complete, not yet renamed
-  if (!SyncFile(tmp, false)) {
+  if (!FsyncPath(tmp, false)) {
     std::filesystem::remove(tmp, ec);
     return Internal("cannot fsync " + tmp + ": " + std::strerror(errno));
   }
@@ -596,7 +588,7 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
     return Internal("cannot rename " + tmp + " to " + path + ": " + ec.message());
   }
   const std::string dir = std::filesystem::path(path).parent_path().string();
-  if (!SyncFile(dir.empty() ? "." : dir, true))
+  if (!FsyncPath(dir.empty() ? "." : dir, true))
     return Internal("cannot fsync directory " + dir + ": " + std::strerror(errno));
   if (config.outputs.mean_fields && out.fields.nx > 0) return WriteXdmf(path, out.fields);
   return Status::Ok();

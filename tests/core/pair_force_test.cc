@@ -49,7 +49,10 @@ TEST(PairForceTest, PackedLawMatchesScalarLawLaneByLane) {
     double n[3][L], delta[L], m[L], v[3][L], z[3][L];
     for (int l = 0; l < L; ++l) {
       double a[3], norm = 0.0;
-      for (double& x : a) norm += (x = Uniform01(rng) - 0.5) * x;
+      for (double& x : a) {
+        x = Uniform01(rng) - 0.5;
+        norm += x * x;
+      }
       for (int k = 0; k < 3; ++k) n[k][l] = a[k] / std::sqrt(norm);
       delta[l] = 1e-5 * Uniform01(rng);
       m[l] = 1e-4 * (0.5 + Uniform01(rng));

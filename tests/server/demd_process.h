@@ -99,6 +99,12 @@ inline CommandResult RunCommand(const std::string& cmd) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
+// Without the trailing newlines and spaces (a job id printed by `demctl submit`).
+inline std::string Trim(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
 // Runs demctl with `args` against `server`.
 inline CommandResult Demctl(const std::string& server, const std::string& args) {
   return RunCommand(std::string(DEMCTL_PATH) + " --server " + server + " " + args);

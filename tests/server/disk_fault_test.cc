@@ -16,11 +16,6 @@ namespace {
 
 using std::chrono::seconds;
 
-std::string Trim(std::string s) {
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  return s;
-}
-
 // About 480 particles, one revolution: a result of about 150 kB, checkpoints of about 400 kB.
 constexpr const char* kSubmit =
     "submit --fill 0.15 --roughness 0 --rpm 60 --d 8mm --fidelity fast --settle-time 0.15s "

@@ -19,11 +19,6 @@ namespace {
 
 using std::chrono::seconds;
 
-std::string Trim(std::string s) {
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  return s;
-}
-
 std::string TinySubmit(const std::string& sample_revolutions = "0.02") {
   return "submit --fill 0.05 --roughness 0 --rpm 60 --d 8mm --settle-time 0.05s "
          "--warmup-revolutions 0 "

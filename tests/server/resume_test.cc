@@ -10,8 +10,11 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <string>
 
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
 #include "server/checkpoint_file.h"
@@ -28,11 +31,6 @@ constexpr const char* kSpec =
     R"({"fill": 0.15, "roughness": 0.004, "rpm": 60, "d": 0.008, "fidelity": "FIDELITY_FAST",
         "settle_time": 0.15, "warmup_revolutions": 0.1, "sample_revolutions": 1.0,
         "threads": 1, "name": "resume", "outputs": {"band_x_min": -0.03, "band_x_max": 0.0}})";
-
-std::string Trim(std::string s) {
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  return s;
-}
 
 // Same arrays and the same physical summary (wall time and rate aside).
 void ExpectSameResult(const std::string& reference, const std::string& result) {
@@ -55,6 +53,27 @@ void ExpectSameResult(const std::string& reference, const std::string& result) {
             testing::ReadIntAttr(b, "summary", "steps"));
   H5Fclose(a);
   H5Fclose(b);
+}
+
+// grpc.health.v1.Health/Check for the whole server, by hand (no generated health stubs here): the
+// request is empty, the answer field 1 is the status. 1 SERVING, 2 NOT_SERVING, -1 no answer.
+int HealthStatus(const std::string& address) {
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::Slice empty(std::string{});  // HealthCheckRequest{service: ""} is zero bytes
+  grpc::ByteBuffer request(&empty, 1), response;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                 [&](grpc::Status s) { done.set_value(s); });
+  if (!done.get_future().get().ok()) return -1;
+  std::vector<grpc::Slice> slices;
+  if (!response.Dump(&slices).ok()) return -1;
+  std::string bytes;
+  for (const grpc::Slice& s : slices)
+    bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  return bytes.size() == 2 && bytes[0] == 0x08 ? bytes[1] : (bytes.empty() ? 0 : -1);
 }
 
 class ResumeTest : public ::testing::Test {
@@ -251,6 +270,7 @@ TEST_F(ResumeTest, ADrainingServerRefusesSubmissionsAndStillAnswers) {
   DemdProcess demd(data(), 1, {}, {"DEMD_FAILPOINT=drain"});
   const std::string id = Submit(demd);
   ASSERT_EQ(Demctl(demd.address(), "watch " + id + " > /dev/null").exit_code, 0);
+  EXPECT_EQ(HealthStatus(demd.address()), 1) << "SERVING";
   const pid_t pid = demd.pid();
   kill(pid, SIGTERM);  // the drain blocks at its failpoint: the server stays in it
   ASSERT_TRUE(testing::WaitFor(
@@ -261,6 +281,7 @@ TEST_F(ResumeTest, ADrainingServerRefusesSubmissionsAndStillAnswers) {
   EXPECT_EQ(refused.exit_code, 3) << refused.out;  // UNAVAILABLE
   EXPECT_NE(refused.out.find("shutting down"), std::string::npos) << refused.out;
   EXPECT_NE(Status(demd, id).find("SUCCEEDED"), std::string::npos) << "reads still answered";
+  EXPECT_EQ(HealthStatus(demd.address()), 2) << "NOT_SERVING while draining";
   demd.Kill();
 }
 
