@@ -156,20 +156,14 @@ Status WriteHeader(hid_t file, const CheckpointHeader& h) {
   const hid_t g = H5Gcreate2(file, "checkpoint", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   if (g < 0) return Internal("cannot create /checkpoint");
   WriteStringAttribute(g, "format", kFormat);
-  WriteScalarAttribute(g, "format_version", H5T_NATIVE_INT64, H5T_STD_I64LE, &kFormatVersion);
-  WriteStringAttribute(g, "job_id", h.job_id);
-  WriteStringAttribute(g, "spec_json", h.spec_json);
-  WriteStringAttribute(g, "spec_sha256", h.spec_sha256);
-  WriteStringAttribute(g, "version", h.version);
+  WriteInt64Attribute(g, "format_version", kFormatVersion);
+  WriteInt64Attribute(g, "step", h.step);
+  WriteInt64Attribute(g, "phase", h.phase);
+  WriteScalarAttribute(g, "time_s", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, &h.time_s);
   WriteStringAttribute(g, "written_utc", h.written_utc);
   WriteStringAttribute(g, "bed_key", h.bed_key);
-  for (auto [name, value] : {std::pair<const char*, const int64_t*>{"threads", &h.threads},
-                             {"resumes", &h.resumes},
-                             {"step", &h.step},
-                             {"phase", &h.phase}})
-    WriteScalarAttribute(g, name, H5T_NATIVE_INT64, H5T_STD_I64LE, value);
-  WriteScalarAttribute(g, "time_s", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, &h.time_s);
   H5Gclose(g);
+  if (!WriteProvenance(file, h.provenance)) return Internal("cannot create /provenance");
   return Status::Ok();
 }
 
@@ -178,8 +172,6 @@ Status WriteFile(const std::string& tmp, const CheckpointHeader& header, RunStat
   const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (file < 0) return Internal(Errno("cannot create", tmp));
   Status s = WriteHeader(file, header);
-  if (s.ok() && !WriteProvenance(file, header.provenance))
-    s = Internal("cannot write /provenance in " + tmp);
   Failpoint("checkpoint-write");  // the file half written
   if (s.ok()) {
     const hid_t root = H5Gcreate2(file, "state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -221,21 +213,24 @@ StatusOr<std::unique_ptr<CheckpointReader>> CheckpointReader::Open(const std::st
   if (r->file_ < 0) return InvalidArgument(path + " is not an HDF5 file (truncated or damaged)");
   int64_t complete = 0, version = 0;
   std::string format;
+  CheckpointHeader& h = r->header_;
   const hid_t g = H5Gopen2(r->file_, "checkpoint", H5P_DEFAULT);
-  const bool header_ok = g >= 0 && ReadStringAttr(g, "format", &format) && format == kFormat &&
+  const hid_t p = H5Gopen2(r->file_, "provenance", H5P_DEFAULT);
+  const bool header_ok = g >= 0 && p >= 0 && ReadStringAttr(g, "format", &format) &&
+                         format == kFormat &&
                          ReadScalarAttr(g, "format_version", H5T_NATIVE_INT64, &version) &&
-                         ReadStringAttr(g, "job_id", &r->header_.job_id) &&
-                         ReadStringAttr(g, "spec_json", &r->header_.spec_json) &&
-                         ReadStringAttr(g, "spec_sha256", &r->header_.spec_sha256) &&
-                         ReadStringAttr(g, "version", &r->header_.version) &&
-                         ReadStringAttr(g, "written_utc", &r->header_.written_utc) &&
-                         ReadStringAttr(g, "bed_key", &r->header_.bed_key) &&
-                         ReadScalarAttr(g, "threads", H5T_NATIVE_INT64, &r->header_.threads) &&
-                         ReadScalarAttr(g, "resumes", H5T_NATIVE_INT64, &r->header_.resumes) &&
-                         ReadScalarAttr(g, "step", H5T_NATIVE_INT64, &r->header_.step) &&
-                         ReadScalarAttr(g, "phase", H5T_NATIVE_INT64, &r->header_.phase) &&
-                         ReadScalarAttr(g, "time_s", H5T_NATIVE_DOUBLE, &r->header_.time_s);
+                         ReadScalarAttr(g, "step", H5T_NATIVE_INT64, &h.step) &&
+                         ReadScalarAttr(g, "phase", H5T_NATIVE_INT64, &h.phase) &&
+                         ReadScalarAttr(g, "time_s", H5T_NATIVE_DOUBLE, &h.time_s) &&
+                         ReadStringAttr(g, "written_utc", &h.written_utc) &&
+                         ReadStringAttr(g, "bed_key", &h.bed_key) &&
+                         ReadStringAttr(p, "job_id", &h.provenance.job_id) &&
+                         ReadStringAttr(p, "spec_json", &h.provenance.spec_json) &&
+                         ReadStringAttr(p, "spec_sha256", &h.provenance.spec_sha256) &&
+                         ReadScalarAttr(p, "threads", H5T_NATIVE_INT64, &h.provenance.threads) &&
+                         ReadScalarAttr(p, "resumes", H5T_NATIVE_INT64, &h.provenance.resumes);
   if (g >= 0) H5Gclose(g);
+  if (p >= 0) H5Gclose(p);
   if (!header_ok) return InvalidArgument(path + ": no valid /checkpoint header (not a checkpoint)");
   if (version != kFormatVersion)
     return InvalidArgument(path + ": checkpoint format version " + std::to_string(version) +

@@ -17,18 +17,16 @@
 namespace dem {
 
 struct CheckpointHeader {
-  std::string job_id;
-  std::string spec_json;    // the effective spec, every default filled in
-  std::string spec_sha256;  // of spec_json
-  int64_t threads = 0;
-  int64_t resumes = 0;  // resumes of the job before this checkpoint was written
-  int64_t step = 0;     // the state's step, phase and simulated time, for listings
+  // /provenance: the job id, its effective spec and that text's SHA-256 (a checkpoint resumes
+  // only the same spec), threads, resumes before this save, the build. Read back are job_id,
+  // spec_json, spec_sha256, threads and resumes.
+  Provenance provenance;
+  // /checkpoint: the state's step, phase and simulated time, for listings and checks.
+  int64_t step = 0;
   int64_t phase = 0;
   double time_s = 0.0;
-  std::string version;      // demd's VersionLine
   std::string written_utc;  // ISO 8601
   std::string bed_key;      // SettledBedKey of the job: which jobs may share its settled bed
-  Provenance provenance;    // written as /provenance (not read back)
 };
 
 // Writes header and state to `path` atomically. Errors name the path and the cause; the previous

@@ -51,7 +51,8 @@ class ConsoleObserver : public RunObserver {
         f.window_start_s, f.window_end_s, f.samples, f.angle_of_repose_deg,
         f.flowing_layer_thickness_m, f.surface_speed_m_s);
   }
-  bool StopRequested() override { return g_stop_signal.load() != 0; }
+  // A signal drains (saves, then stops) with --checkpoint, and only stops without it.
+  bool StopRequested() override { return checkpointer_ == nullptr && g_stop_signal.load() != 0; }
   bool CheckpointDue() override { return checkpointer_ != nullptr && checkpointer_->Due(); }
   bool DrainRequested() override {
     return checkpointer_ != nullptr && g_stop_signal.load(std::memory_order_relaxed) != 0;
@@ -80,8 +81,6 @@ StatusOr<v1::JobSpec> ReadSpec(const std::string& path) {
     return InvalidArgument(path + " is not a JobSpec in protobuf JSON: " + parsed.ToString());
   return spec;
 }
-
-int HardwareThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
 }  // namespace
 

@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <string>
 
-#include <google/protobuf/util/json_util.h>
 #include <spdlog/spdlog.h>
 
 #include "common/sha256.h"
@@ -55,11 +54,6 @@ JobCheckpointer::JobCheckpointer(std::string path, double interval_s, std::strin
   if (!beds_dir.empty())
     bed_path_ = (std::filesystem::path(beds_dir) / (header_.bed_key + ".h5")).string();
   header_.provenance = MakeProvenance(job_id, spec, config);
-  header_.job_id = std::move(job_id);
-  header_.spec_json = header_.provenance.spec_json;
-  header_.spec_sha256 = Sha256::Hex(header_.spec_json);
-  header_.threads = config.threads;
-  header_.version = VersionLine("demd");
 }
 
 std::unique_ptr<CheckpointReader> JobCheckpointer::OpenForResume() {
@@ -72,13 +66,13 @@ std::unique_ptr<CheckpointReader> JobCheckpointer::OpenForResume() {
     return nullptr;
   }
   const CheckpointHeader& h = (*r)->header();
-  if (h.spec_sha256 != header_.spec_sha256) {
-    rejected_ = path_ + " is a checkpoint of another spec (sha256 " + h.spec_sha256 +
-                ", this job's " + header_.spec_sha256 + ")";
+  if (h.provenance.spec_sha256 != header_.provenance.spec_sha256) {
+    rejected_ = path_ + " is a checkpoint of another spec (sha256 " + h.provenance.spec_sha256 +
+                ", this job's " + header_.provenance.spec_sha256 + ")";
     spdlog::warn("checkpoint not used: {}", rejected_);
     return nullptr;
   }
-  resumes_ = h.resumes + 1;
+  resumes_ = h.provenance.resumes + 1;
   last_step_ = h.step;
   last_time_s_ = h.time_s;
   return std::move(*r);
@@ -110,7 +104,6 @@ bool JobCheckpointer::Due() const {
 void JobCheckpointer::Save(RunState& state) {
   last_save_ = std::chrono::steady_clock::now();
   CheckpointHeader h = header_;
-  h.resumes = resumes_;
   h.provenance.resumes = resumes_;
   h.step = state.step();
   h.phase = static_cast<int64_t>(state.phase());
@@ -122,8 +115,8 @@ void JobCheckpointer::Save(RunState& state) {
   Status s = WriteCheckpoint(path_, h, state);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!s.ok()) {
-    spdlog::warn("checkpoint of job {} failed (retried at the next interval): {}", h.job_id,
-                 s.message());
+    spdlog::warn("checkpoint of job {} failed (retried at the next interval): {}",
+                 h.provenance.job_id, s.message());
     return;
   }
   ++saves_;
@@ -131,8 +124,8 @@ void JobCheckpointer::Save(RunState& state) {
   last_time_s_ = h.time_s;
   if (!bed_path_.empty() && state.phase() == RunPhase::kWarmup && state.at_phase_start())
     ShareSettledBed();
-  spdlog::info("checkpoint of job {}: step {} (t = {:.6g} s) in {:.3f} s", h.job_id, h.step,
-               h.time_s, secs);
+  spdlog::info("checkpoint of job {}: step {} (t = {:.6g} s) in {:.3f} s", h.provenance.job_id,
+               h.step, h.time_s, secs);
 }
 
 // The checkpoint just written at the start of the warm-up is the settled bed: linked (or copied)
@@ -148,10 +141,10 @@ void JobCheckpointer::ShareSettledBed() {
   if (!ec) std::filesystem::rename(tmp, bed_path_, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
-    spdlog::warn("settled bed of job {} not shared: {}", header_.job_id, ec.message());
+    spdlog::warn("settled bed of job {} not shared: {}", header_.provenance.job_id, ec.message());
     return;
   }
-  spdlog::info("settled bed of job {} shared as {}", header_.job_id, bed_path_);
+  spdlog::info("settled bed of job {} shared as {}", header_.provenance.job_id, bed_path_);
 }
 
 void JobCheckpointer::Remove() {

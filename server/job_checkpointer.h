@@ -57,7 +57,7 @@ class JobCheckpointer {
   int64_t saves() const { return saves_; }
   int64_t last_step() const { return last_step_; }
   double last_time_s() const { return last_time_s_; }
-  const std::string& spec_sha256() const { return header_.spec_sha256; }
+  const std::string& spec_sha256() const { return header_.provenance.spec_sha256; }
 
  private:
   void ShareSettledBed();

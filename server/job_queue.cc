@@ -87,10 +87,8 @@ class JobQueue::Observer : public RunObserver {
     queue_->PushEvent(*entry_, std::move(ev));
   }
 
-  bool StopRequested() override {
-    return entry_->cancel_requested.load(std::memory_order_relaxed) ||
-           queue_->interrupt_.load(std::memory_order_relaxed);
-  }
+  // Cancellation stops without saving; a shutdown drains (below).
+  bool StopRequested() override { return entry_->cancel_requested.load(std::memory_order_relaxed); }
 
   bool CheckpointDue() override { return checkpointer_->Due(); }
   // A shutdown saves the job at the step it reached, so that the next server resumes it there.
@@ -263,8 +261,8 @@ bool JobQueue::TakeCachedResult(Entry& entry, const Entry& twin) {
                           std::pair{XdmfPathFor(ResultPath(from)), XdmfPathFor(ResultPath(id))}}) {
     std::error_code ec;
     if (!fs::exists(src, ec)) continue;
+    // A link, never a copy: this runs on a gRPC thread under mu_.
     fs::create_hard_link(src, dst, ec);
-    if (ec) fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec);
     if (ec) {
       spdlog::warn("job {}: cannot reuse the result of {} ({}); running it", id, from,
                    ec.message());
@@ -422,6 +420,41 @@ void JobQueue::WorkerLoop() {
   }
 }
 
+std::unique_ptr<CheckpointReader> JobQueue::StartingPoint(Entry& entry,
+                                                          JobCheckpointer& checkpointer) {
+  // A RUNNING event that says where the job starts from; persisted with the job.
+  auto announce = [&](const std::string& message) {
+    std::lock_guard<std::mutex> lock(mu_);
+    v1::JobEvent ev;
+    ev.set_state(v1::JOB_STATE_RUNNING);
+    ev.set_message(message);
+    PushEvent(entry, std::move(ev));
+    (void)store_->Update(entry.job);
+    spdlog::info("job {}: {}", entry.job.id(), message);
+  };
+  if (std::unique_ptr<CheckpointReader> r = checkpointer.OpenForResume()) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      entry.job.set_resumes(static_cast<int32_t>(checkpointer.resumes()));
+      entry.job.set_checkpoint_step(checkpointer.last_step());
+      entry.job.set_checkpoint_time_s(checkpointer.last_time_s());
+    }
+    announce("resumed from checkpoint at step " + std::to_string(checkpointer.last_step()) +
+             " (t = " + std::to_string(checkpointer.last_time_s()) + " s; resume " +
+             std::to_string(checkpointer.resumes()) + ")");
+    return r;
+  }
+  if (std::unique_ptr<CheckpointReader> r = checkpointer.OpenSettledBed()) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      entry.job.set_settled_bed_reused(true);
+    }
+    announce("settling skipped: settled bed " + checkpointer.bed_path() + " reused");
+    return r;
+  }
+  return nullptr;
+}
+
 void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
   const std::string id = entry->job.id();
   spdlog::info("job {} started (attempt {}, {} threads)", id, entry->job.attempts(),
@@ -431,33 +464,7 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
                                : "";
   JobCheckpointer checkpointer(CheckpointPath(id), options_.checkpoint_interval_s, id,
                                entry->job.spec(), entry->config, beds);
-  std::unique_ptr<CheckpointReader> resume = checkpointer.OpenForResume();
-  if (resume) {
-    std::lock_guard<std::mutex> lock(mu_);
-    entry->job.set_resumes(static_cast<int32_t>(checkpointer.resumes()));
-    entry->job.set_checkpoint_step(checkpointer.last_step());
-    entry->job.set_checkpoint_time_s(checkpointer.last_time_s());
-    v1::JobEvent ev;
-    ev.set_state(v1::JOB_STATE_RUNNING);
-    ev.set_message("resumed from checkpoint at step " + std::to_string(checkpointer.last_step()) +
-                   " (t = " + std::to_string(checkpointer.last_time_s()) + " s; resume " +
-                   std::to_string(checkpointer.resumes()) + ")");
-    PushEvent(*entry, std::move(ev));
-    (void)store_->Update(entry->job);
-    spdlog::info("job {}: {}", id, entry->events.back().message());
-  }
-  if (!resume) {
-    resume = checkpointer.OpenSettledBed();
-    if (resume) {
-      std::lock_guard<std::mutex> lock(mu_);
-      entry->job.set_settled_bed_reused(true);
-      v1::JobEvent ev;
-      ev.set_state(v1::JOB_STATE_RUNNING);
-      ev.set_message("settling skipped: settled bed " + checkpointer.bed_path() + " reused");
-      PushEvent(*entry, std::move(ev));
-      spdlog::info("job {}: {}", id, entry->events.back().message());
-    }
-  }
+  std::unique_ptr<CheckpointReader> resume = StartingPoint(*entry, checkpointer);
   Failpoint("job-started");  // RUNNING, nothing computed or saved yet
   Observer observer(this, entry.get(), &checkpointer);
   const std::string path = ResultPath(id);

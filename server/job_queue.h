@@ -18,6 +18,8 @@
 #include "common/status.h"
 #include "core/scene/sim_config.h"
 #include "dem/v1/dem.pb.h"
+#include "server/checkpoint_file.h"
+#include "server/job_checkpointer.h"
 #include "server/job_store.h"
 #include "server/spec_validation.h"
 
@@ -80,6 +82,9 @@ class JobQueue {
   JobQueue(JobQueueOptions options, std::unique_ptr<JobStore> store);
   void WorkerLoop();
   void RunOne(const std::shared_ptr<Entry>& entry);
+  // The job's checkpoint to resume from, else a shared settled bed, else null; says which in the
+  // job's events.
+  std::unique_ptr<CheckpointReader> StartingPoint(Entry& entry, JobCheckpointer& checkpointer);
   // Appends an event (assigning its seq) and wakes watchers. Requires mu_.
   void PushEvent(Entry& entry, v1::JobEvent event);
   // Moves a job to `state`, persists it and emits the state event. Requires mu_.
@@ -88,8 +93,8 @@ class JobQueue {
   std::string CheckpointPath(const std::string& id) const;
   // A SUCCEEDED job of this build with this spec hash whose result file exists. Requires mu_.
   const Entry* FindFinishedTwin(const std::string& spec_sha256) const;
-  // Gives the new job `twin`'s result (hard link, else copy) and marks it SUCCEEDED; false when
-  // the file cannot be linked or copied. Requires mu_.
+  // Gives the new job `twin`'s result (a hard link) and marks it SUCCEEDED; false when the file
+  // cannot be linked (the job then runs). Requires mu_.
   bool TakeCachedResult(Entry& entry, const Entry& twin);
   // At start, before any worker: what a killed write left behind (results/*.partial,
   // checkpoints/*.tmp). No file of a complete result or checkpoint has either suffix.

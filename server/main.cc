@@ -27,11 +27,20 @@
 
 namespace {
 
-int HardwareThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
+// The flags of `demd serve`.
+struct ServeFlags {
+  std::string listen = "127.0.0.1:50051";
+  std::string port_file;
+  std::string checkpoint_interval = "10min";
+  bool no_bed_sharing = false;
+  dem::JobQueueOptions queue;  // data_dir defaults to demd-data (AddServeCommand)
+};
 
-int Serve(const std::string& listen, const std::string& data_dir, int workers,
-          int64_t max_particles, int64_t max_wall_particles, const std::string& port_file,
-          double checkpoint_interval_s, bool share_settled_beds) {
+int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
+  const std::string& listen = flags.listen;
+  const std::string& data_dir = flags.queue.data_dir;
+  const std::string& port_file = flags.port_file;
+  const int workers = flags.queue.workers;
   // Block the stop signals in every thread; the main thread waits for them with sigwait below.
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
@@ -39,15 +48,11 @@ int Serve(const std::string& listen, const std::string& data_dir, int workers,
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
-  dem::JobQueueOptions options;
-  options.data_dir = data_dir;
-  options.workers = workers;
+  dem::JobQueueOptions options = flags.queue;
   options.checkpoint_interval_s = checkpoint_interval_s;
-  options.share_settled_beds = share_settled_beds;
-  options.limits.max_bed_particles = max_particles;
-  options.limits.max_wall_particles = max_wall_particles;
+  options.share_settled_beds = !flags.no_bed_sharing;
   // Each job's default share of the cores, so that N workers never oversubscribe them.
-  options.limits.hardware_threads = std::max(1, HardwareThreads() / workers);
+  options.limits.hardware_threads = std::max(1, dem::HardwareThreads() / workers);
   auto queue = dem::JobQueue::Open(options);
   if (!queue.ok()) {
     spdlog::critical("{}", queue.status().message());
@@ -92,6 +97,58 @@ int Serve(const std::string& listen, const std::string& data_dir, int workers,
   return 0;
 }
 
+void AddServeCommand(CLI::App* serve, ServeFlags& f) {
+  f.queue.data_dir = "demd-data";
+  serve->add_option("--listen", f.listen, "host:port to listen on (port 0 picks a free one)")
+      ->capture_default_str();
+  serve->add_option("--data-dir", f.queue.data_dir, "Directory of the job store and results")
+      ->capture_default_str();
+  serve->add_option("--workers", f.queue.workers, "Jobs run at the same time")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  serve
+      ->add_option("--max-particles", f.queue.limits.max_bed_particles,
+                   "Largest bed particle count accepted")
+      ->capture_default_str();
+  serve
+      ->add_option("--max-wall-particles", f.queue.limits.max_wall_particles,
+                   "Largest rough-wall particle count accepted")
+      ->capture_default_str();
+  serve->add_option("--port-file", f.port_file, "Write the bound port to this file once listening");
+  serve->add_flag("--no-bed-sharing", f.no_bed_sharing,
+                  "Do not share settled beds between jobs (DATA_DIR/beds/; on by default)");
+  serve
+      ->add_option("--checkpoint-interval", f.checkpoint_interval,
+                   "Wall time between checkpoints of a running job (e.g. 30s, 10min, 2h)")
+      ->capture_default_str();
+}
+
+void AddRunCommand(CLI::App* run, dem::ForegroundOptions& fg, std::string& interval) {
+  run->footer(
+      "Exit codes: 0 result written; 1 job failed; 2 bad spec, flag or unusable checkpoint;\n"
+      "3 stopped by SIGTERM/SIGINT without --checkpoint; 75 stopped by SIGTERM/SIGINT and\n"
+      "checkpointed: run the same command again to resume.");
+  run->add_option("--spec", fg.spec_path, "JobSpec in protobuf JSON")->required();
+  run->add_option("--out", fg.out_path, "HDF5 result to write")->capture_default_str();
+  run->add_option("--threads", fg.threads, "Threads (0 = the spec's, else all cores)");
+  // The same limits as the server's by default, so that a spec runs here exactly when it would be
+  // accepted there.
+  run->add_option("--max-particles", fg.max_particles, "Largest bed particle count accepted")
+      ->capture_default_str();
+  run->add_option("--max-wall-particles", fg.max_wall_particles,
+                  "Largest rough-wall particle count accepted")
+      ->capture_default_str();
+  run->add_option("--checkpoint", fg.checkpoint_path,
+                  "Checkpoint file: resumed from when it exists, written every interval, at each "
+                  "phase change and on SIGTERM/SIGINT (then exit 75)");
+  run->add_option("--checkpoint-interval", interval,
+                  "Wall time between checkpoints (e.g. 30s, 10min, 2h)")
+      ->capture_default_str();
+  run->add_flag("--unchecked-fidelity", fg.unchecked_fidelity,
+                "Benchmarks only: run a collision time or dt_fraction that submission would refuse "
+                "as unstable (bench/stability_sweep.py); the runtime guards still stop it");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -113,70 +170,24 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", dem::VersionLine("demd"), "Print the version and git commit");
   app.require_subcommand(1);
 
+  ServeFlags serve_flags;
   CLI::App* serve =
       app.add_subcommand("serve", "Queue jobs and run them on worker threads, over gRPC");
-  std::string listen = "127.0.0.1:50051", data_dir = "demd-data", port_file;
-  int workers = 1;
-  int64_t max_particles = 2'000'000, max_wall = 3'000'000;
-  serve->add_option("--listen", listen, "host:port to listen on (port 0 picks a free one)")
-      ->capture_default_str();
-  serve->add_option("--data-dir", data_dir, "Directory of the job store and results")
-      ->capture_default_str();
-  serve->add_option("--workers", workers, "Jobs run at the same time")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
-  serve->add_option("--max-particles", max_particles, "Largest bed particle count accepted")
-      ->capture_default_str();
-  serve->add_option("--max-wall-particles", max_wall, "Largest rough-wall particle count accepted")
-      ->capture_default_str();
-  serve->add_option("--port-file", port_file, "Write the bound port to this file once listening");
-
-  bool no_bed_sharing = false;
-  serve->add_flag("--no-bed-sharing", no_bed_sharing,
-                  "Do not share settled beds between jobs (DATA_DIR/beds/; on by default)");
-  std::string serve_interval = "10min";
-  serve
-      ->add_option("--checkpoint-interval", serve_interval,
-                   "Wall time between checkpoints of a running job (e.g. 30s, 10min, 2h)")
-      ->capture_default_str();
-
-  CLI::App* run = app.add_subcommand("run", "Run one job in the foreground, no network");
-  run->footer(
-      "Exit codes: 0 result written; 1 job failed; 2 bad spec, flag or unusable checkpoint;\n"
-      "3 stopped by SIGTERM/SIGINT without --checkpoint; 75 stopped by SIGTERM/SIGINT and\n"
-      "checkpointed: run the same command again to resume.");
+  AddServeCommand(serve, serve_flags);
   dem::ForegroundOptions fg;
   std::string run_interval = "10min";
-  run->add_option("--spec", fg.spec_path, "JobSpec in protobuf JSON")->required();
-  run->add_option("--out", fg.out_path, "HDF5 result to write")->capture_default_str();
-  run->add_option("--threads", fg.threads, "Threads (0 = the spec's, else all cores)");
-  // The same limits as the server's by default, so that a spec runs here exactly when it would be
-  // accepted there.
-  run->add_option("--max-particles", fg.max_particles, "Largest bed particle count accepted")
-      ->capture_default_str();
-  run->add_option("--max-wall-particles", fg.max_wall_particles,
-                  "Largest rough-wall particle count accepted")
-      ->capture_default_str();
-  run->add_option("--checkpoint", fg.checkpoint_path,
-                  "Checkpoint file: resumed from when it exists, written every interval, at each "
-                  "phase change and on SIGTERM/SIGINT (then exit 75)");
-  run->add_option("--checkpoint-interval", run_interval,
-                  "Wall time between checkpoints (e.g. 30s, 10min, 2h)")
-      ->capture_default_str();
-  run->add_flag("--unchecked-fidelity", fg.unchecked_fidelity,
-                "Benchmarks only: run a collision time or dt_fraction that submission would refuse "
-                "as unstable (bench/stability_sweep.py); the runtime guards still stop it");
+  AddRunCommand(app.add_subcommand("run", "Run one job in the foreground, no network"), fg,
+                run_interval);
 
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
-  auto interval = dem::ParseDurationSeconds(*serve ? serve_interval : run_interval);
+  auto interval =
+      dem::ParseDurationSeconds(*serve ? serve_flags.checkpoint_interval : run_interval);
   if (!interval.ok()) {
     std::fprintf(stderr, "demd: --checkpoint-interval: %s\n", interval.status().message().c_str());
     return 2;
   }
-  if (*serve)
-    return Serve(listen, data_dir, workers, max_particles, max_wall, port_file, *interval,
-                 !no_bed_sharing);
+  if (*serve) return Serve(serve_flags, *interval);
   fg.checkpoint_interval_s = *interval;
   return dem::RunForeground(fg);
 }

@@ -5,6 +5,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "core/scene/fidelity.h"
 
@@ -327,5 +328,7 @@ v1::JobSpec EffectiveSpec(const SimConfig& c, const v1::JobSpec& spec) {
   o->set_band_slab_half_width(c.outputs.band_slab_half_width);
   return e;
 }
+
+int HardwareThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
 }  // namespace dem

@@ -144,7 +144,6 @@ BandDeformation BandTracker::Result(double circulation_time_s) const {
 }
 
 void BandTracker::Visit(Archive& ar) {
-  ar.Field("interval_s", interval_s_);
   ar.Field("tagged", tagged_);
   ar.Field("tag_time_s", tag_time_s_);
   ar.Field("last_time_s", last_time_s_);

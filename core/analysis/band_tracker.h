@@ -68,7 +68,8 @@ class BandTracker {
   // Mean sample time of each snapshot so far, the unfinished interval last.
   std::vector<double> SnapshotTimes() const;
 
-  // The tags, the closed snapshots and the interval being accumulated, for checkpoints.
+  // The tags, the closed snapshots and the interval being accumulated, for checkpoints (the grid
+  // and the interval come from the constructor's arguments).
   void Visit(Archive& ar);
 
  private:

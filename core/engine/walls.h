@@ -62,8 +62,8 @@ struct SmoothSphereWall {
   std::vector<uint32_t> candidates;
   std::vector<Vec3> zeta;  // per particle (index = particle index), tangential history
 
+  // The radius comes from the scene; the candidates and springs are the state.
   void Visit(Archive& ar) {
-    ar.Field("radius", radius);
     ar.Field("candidates", candidates);
     ar.Field("zeta", zeta);
   }

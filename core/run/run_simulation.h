@@ -52,7 +52,7 @@ class RunObserver {
   virtual void OnProgress(const RunProgress& progress) = 0;
   virtual void OnFrame(const FieldFrame& frame) {}
   // Polled every guard interval (a few hundred steps), after CheckpointDue; true stops the run
-  // with kCancelled.
+  // with kCancelled, saving nothing (a cancellation; a stop that saves is DrainRequested).
   virtual bool StopRequested() { return false; }
   // Polled every guard interval; true has OnCheckpoint called at once.
   virtual bool CheckpointDue() { return false; }

@@ -94,7 +94,6 @@ void SamplingAnalyzers::Collect(const World& world, RunOutput* out) const {
 }
 
 void SamplingAnalyzers::Visit(Archive& ar) {
-  ar.Field("near_wall_every", near_wall_every_);
   ar.Field("check_index", check_index_);
   ar.Field("sampled", sampled_);
   ar.Field("next_frame_s", next_frame_);

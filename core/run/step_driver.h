@@ -65,7 +65,6 @@ class StepDriver {
       if (done(kinetic_energy_)) break;
       taken_ = taken;
       if (observer_ != nullptr && observer_->CheckpointDue() && checkpoint_) checkpoint_();
-      if (observer_ != nullptr && observer_->DrainRequested()) return Drain(0);
       if (Status s = PollStop(); !s.ok()) return s;
     }
     return Status::Ok();

@@ -24,7 +24,7 @@ class SavingObserver : public RunObserver {
   bool CheckpointDue() override { return every_ > 0 && ++polls_ % every_ == 0; }
   void OnCheckpoint(RunState& state) override {
     CheckpointHeader h;
-    h.job_id = "test";
+    h.provenance.job_id = "test";
     h.step = state.step();
     h.phase = static_cast<int64_t>(state.phase());
     h.time_s = state.time();
@@ -150,12 +150,12 @@ void ResumeFromEveryKind(const SimConfig& config, int every) {
 }
 
 TEST(CheckpointTest, SmoothOneThreadResumesBitForBit) {
-  ResumeFromEveryKind(SmallScene(0.006, 0.15, 0.0, 1), 5);
+  ASSERT_NO_FATAL_FAILURE(ResumeFromEveryKind(SmallScene(0.006, 0.15, 0.0, 1), 5));
 }
 
 TEST(CheckpointTest, RoughTwoThreadsResumesBitForBit) {
   // About 4,800 particles: two threads (one per 2,000 particles), the rough wall's histories.
-  ResumeFromEveryKind(SmallScene(0.0035, 0.12, 0.002, 2), 9);
+  ASSERT_NO_FATAL_FAILURE(ResumeFromEveryKind(SmallScene(0.0035, 0.12, 0.002, 2), 9));
 }
 
 TEST(CheckpointTest, RefusesACheckpointOfAnotherJob) {
