@@ -26,6 +26,7 @@ enum ExitCode : int {
   kExitPrecondition = 6,  // FAILED_PRECONDITION: fetch of an unfinished job, cancel of an ended one
   kExitLocalIo = 7,       // cannot write the output file of fetch
   kExitServerError = 8,   // any other gRPC error (INTERNAL, UNIMPLEMENTED, ...)
+  kExitAuth = 9,          // UNAUTHENTICATED or PERMISSION_DENIED
 };
 
 // Footer text for `demctl --help`: the exit codes above, one per line.
@@ -43,6 +44,8 @@ struct Context {
   std::ostream& err;
   std::string server = "127.0.0.1:50051";  // for messages only; the stub is already connected
   double timeout_s = 10;                   // deadline of unary calls; <= 0 means none
+  std::string token;                       // bearer token sent with every call; empty = none
+  double stream_renewal_s = 600;           // deadline of one watch or fetch stream (reopened)
   bool out_is_tty = false;                 // watch redraws one line with \r when true
   int terminal_columns = 80;               // the progress line is fitted to this width on a TTY
   // Streams (watch, fetch) that break with UNAVAILABLE or CANCELLED (server restart) after having
@@ -76,6 +79,9 @@ dem::v1::JobSpec BuildSpec(const SpecFlags& flags, std::istream* stdin_stream = 
 
 struct SubmitOptions {
   SpecFlags spec;
+  // SubmitJobRequest.request_id; empty = a fresh random one. The same id is sent on each retry
+  // (after UNAVAILABLE or a lost reply), so that a retry never queues a second job.
+  std::string request_id;
   bool watch = false;    // after printing the id, watch the job as `demctl watch` does
   bool new_run = false;  // run even if an identical job already succeeded (SubmitJobRequest)
 };
@@ -86,7 +92,8 @@ int RunStatus(Context& ctx, const std::string& id, bool json);
 
 struct ListOptions {
   std::optional<std::string> state;  // queued|running|succeeded|failed|cancelled
-  int limit = 0;                     // 0 = server default (1000)
+  int limit = 100;                   // at most this many jobs, read a page at a time; 0 = all
+  std::string owner;                 // admins: only this user's jobs
   bool json = false;
 };
 int RunList(Context& ctx, const ListOptions& options);
@@ -97,6 +104,8 @@ int RunList(Context& ctx, const ListOptions& options);
 int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq = 0);
 
 int RunCancel(Context& ctx, const std::string& id);
+// Removes an ended job, its result and its checkpoint from the server.
+int RunDelete(Context& ctx, const std::string& id);
 
 struct FetchOptions {
   std::string id;

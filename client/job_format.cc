@@ -153,6 +153,23 @@ std::string FormatFrameLine(const dem::v1::MeanFieldFrame& frame) {
   return line;
 }
 
+std::string Printable(std::string_view text) {
+  std::string out;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    // C1 controls (U+0080..U+009F) are 0xC2 0x80..0x9F in UTF-8; some terminals obey them too.
+    const bool c1 = c == 0xC2 && i + 1 < text.size() &&
+                    static_cast<unsigned char>(text[i + 1]) >= 0x80 &&
+                    static_cast<unsigned char>(text[i + 1]) <= 0x9F;
+    if (c < 0x20 || c == 0x7F || c1) {
+      out += Printf("\\x%02x", c1 ? static_cast<unsigned char>(text[++i]) : c);
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
 std::string FormatJobSummary(const Job& job) {
   std::string out;
   const auto row = [&out](const char* key, const std::string& value) {
@@ -161,7 +178,9 @@ std::string FormatJobSummary(const Job& job) {
   const auto& p = job.progress();
   const auto& spec = job.spec();
 
-  row("job", job.spec().name().empty() ? job.id() : job.id() + "  \"" + spec.name() + "\"");
+  row("job",
+      job.spec().name().empty() ? job.id() : job.id() + "  \"" + Printable(spec.name()) + "\"");
+  if (!job.owner().empty()) row("owner", Printable(job.owner()));
   std::string state(StateName(job.state()));
   if (job.state() == dem::v1::JOB_STATE_RUNNING && p.phase() != dem::v1::PHASE_UNSPECIFIED) {
     state += " (" + std::string(PhaseName(p.phase())) + ")";
@@ -226,7 +245,7 @@ std::string FormatJobTable(const std::vector<Job>& jobs, bool utc) {
             : Printf("%.0f%%", std::floor(ProgressPercent(job.progress())));
     rows.push_back({job.id(), std::string(StateName(job.state())), progress,
                     std::to_string(job.particle_count()),
-                    job.spec().name().empty() ? "-" : Truncate(job.spec().name(), 32),
+                    job.spec().name().empty() ? "-" : Truncate(Printable(job.spec().name()), 32),
                     FormatUnixTime(job.created_unix_s(), utc)});
   }
   std::array<size_t, 6> width{};

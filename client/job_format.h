@@ -44,6 +44,9 @@ std::string FormatFrameLine(const dem::v1::MeanFieldFrame& frame);
 
 // The multi-line summary of `demctl status`.
 std::string FormatJobSummary(const dem::v1::Job& job);
+// `text` with control characters (C0, DEL, C1) written as \xNN, so that a job name cannot move
+// the cursor, recolour or retitle the user's terminal.
+std::string Printable(std::string_view text);
 
 // The table of `demctl list`: a header row and one row per job, columns aligned.
 std::string FormatJobTable(const std::vector<dem::v1::Job>& jobs, bool utc = false);

@@ -4,9 +4,12 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <tuple>
 
 #include <grpcpp/grpcpp.h>
 #include <CLI/CLI.hpp>
@@ -50,7 +53,8 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--d", "LENGTH", f.d, "particle diameter, [0.5mm, 8mm], e.g. 4mm");
   AddText(submit, "--tumbler-diameter", "LENGTH", f.tumbler_diameter, "[2cm, 50cm]; default 14cm");
   AddText(submit, "--warmup-revolutions", "NUMBER", f.warmup_revolutions, "[0, 1000]; default 1");
-  AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions, "(0, 1000]; default 1");
+  AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions,
+          "[0.01, 1000]; default 1");
   AddText(submit, "--seed", "UINT", f.seed, "random seed, unsigned integer; default 1");
   AddText(submit, "--collision-time", "TIME", f.collision_time,
           "binary collision time, [10us, 10ms] and at most the scene's stable limit; default from "
@@ -61,7 +65,7 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
           "reference (tc 1e-4 s, tc/50), balanced (1e-4 s, tc/10) or fast (5e-4 s, tc/10); "
           "--collision-time and --dt-fraction override it; default reference");
   AddText(submit, "--restitution", "NUMBER", f.restitution,
-          "normal restitution, (0, 1]; default 0.87");
+          "normal restitution, [0.05, 1]; default 0.87");
   AddText(submit, "--friction", "NUMBER", f.friction,
           "particle-particle friction, [0, 2]; default 0.7");
   AddText(submit, "--wall-friction", "NUMBER", f.wall_friction,
@@ -94,6 +98,7 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
 struct Cli {
   std::string server = "127.0.0.1:50051";
   double timeout_s = 10;
+  std::string token, token_file, ca, cert, key;
   dem::client::SubmitOptions submit_options;
   std::string id;
   bool json = false;
@@ -102,7 +107,7 @@ struct Cli {
   dem::client::FetchOptions fetch_options;
   dem::client::PlotOptions plot_options;
   CLI::App *submit = nullptr, *status = nullptr, *list = nullptr, *watch = nullptr,
-           *cancel = nullptr, *fetch = nullptr, *plot = nullptr;
+           *cancel = nullptr, *fetch = nullptr, *plot = nullptr, *del = nullptr;
 };
 
 void AddGlobalOptions(CLI::App& app, Cli& c) {
@@ -117,6 +122,14 @@ void AddGlobalOptions(CLI::App& app, Cli& c) {
   app.add_option("--timeout", c.timeout_s, "deadline of each unary call, seconds; 0 = none")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_option("--token", c.token, "bearer token of a server started with --tokens")
+      ->envname("DEMCTL_TOKEN");
+  app.add_option("--token-file", c.token_file, "file holding the token (first line)")
+      ->envname("DEMCTL_TOKEN_FILE");
+  app.add_option("--ca", c.ca, "PEM CA of a TLS server (turns TLS on)")->envname("DEMCTL_CA");
+  app.add_option("--cert", c.cert, "PEM client certificate, for mutual TLS")
+      ->envname("DEMCTL_CERT");
+  app.add_option("--key", c.key, "PEM key of --cert")->envname("DEMCTL_KEY");
 }
 
 // submit, status, list, watch, cancel: the commands about jobs on the server.
@@ -138,7 +151,10 @@ void AddJobCommands(CLI::App& app, Cli& c) {
           "--state", [&c](const std::string& v) { c.list_options.state = v; },
           "only jobs in this state: queued, running, succeeded, failed, cancelled")
       ->type_name("STATE");
-  c.list->add_option("--limit", c.list_options.limit, "at most N jobs, [0, 10000]; 0 = 1000");
+  c.list->add_option("--limit", c.list_options.limit, "at most N jobs; 0 = all")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c.list->add_option("--owner", c.list_options.owner, "admins: only this user's jobs");
   c.list->add_flag("--json", c.list_options.json, "print the ListJobsResponse as protobuf JSON");
 
   c.watch = app.add_subcommand(
@@ -149,6 +165,9 @@ void AddJobCommands(CLI::App& app, Cli& c) {
 
   c.cancel = app.add_subcommand("cancel", "cancel a queued or running job");
   c.cancel->add_option("id", c.id, "job id")->required();
+
+  c.del = app.add_subcommand("delete", "remove an ended job: its record, result and checkpoint");
+  c.del->add_option("id", c.id, "job id")->required();
 }
 
 // fetch and plot: the commands about result files.
@@ -174,13 +193,57 @@ void AddFileCommands(CLI::App& app, Cli& c) {
       "run by /usr/bin/python3 (or $DEMCTL_PYTHON).");
 }
 
+bool ReadText(const std::string& path, std::string* text) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  *text = s.str();
+  return static_cast<bool>(in);
+}
+
+// TLS when --ca (or a client certificate) is given, else plaintext.
+std::shared_ptr<grpc::ChannelCredentials> Credentials(const Cli& c, std::string* error) {
+  if (c.ca.empty() && c.cert.empty() && c.key.empty()) return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions opts;
+  for (auto [path, target, flag] : {std::tuple{&c.ca, &opts.pem_root_certs, "--ca"},
+                                    std::tuple{&c.cert, &opts.pem_cert_chain, "--cert"},
+                                    std::tuple{&c.key, &opts.pem_private_key, "--key"}}) {
+    if (!path->empty() && !ReadText(*path, target)) {
+      *error = std::string(flag) + ": cannot read " + *path;
+      return nullptr;
+    }
+  }
+  if (c.cert.empty() != c.key.empty()) {
+    *error = "--cert and --key go together";
+    return nullptr;
+  }
+  return grpc::SslCredentials(opts);
+}
+
+std::string Token(const Cli& c, std::string* error) {
+  if (!c.token.empty() || c.token_file.empty()) return c.token;
+  std::string text;
+  if (!ReadText(c.token_file, &text)) *error = "--token-file: cannot read " + c.token_file;
+  return text.substr(0, text.find_first_of("\r\n"));
+}
+
 // Runs the parsed subcommand against the server (plot needs none).
 int Dispatch(const Cli& c) {
   if (*c.plot) return dem::client::RunPlot(std::cerr, c.plot_options);  // local: no channel
-  auto channel = grpc::CreateChannel(c.server, grpc::InsecureChannelCredentials());
+  std::string error;
+  auto creds = Credentials(c, &error);
+  const std::string token = Token(c, &error);
+  if (!error.empty()) {
+    std::cerr << "demctl: " << error << "\n";
+    return dem::client::kExitUsage;
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(16 << 20);  // demd's largest message (a result chunk is 1 MiB)
+  auto channel = grpc::CreateCustomChannel(c.server, creds, args);
   auto stub = dem::v1::DemService::NewStub(channel);
   dem::client::Context ctx{*stub, std::cout, std::cerr};
   ctx.server = c.server;
+  ctx.token = token;
   ctx.timeout_s = c.timeout_s;
   ctx.out_is_tty = ::isatty(STDOUT_FILENO) == 1;
   ctx.terminal_columns = ctx.out_is_tty ? TerminalColumns() : 80;
@@ -199,6 +262,7 @@ int Dispatch(const Cli& c) {
     return dem::client::RunWatch(ctx, c.id, from_seq);
   }
   if (*c.cancel) return dem::client::RunCancel(ctx, c.id);
+  if (*c.del) return dem::client::RunDelete(ctx, c.id);
   if (*c.fetch) return dem::client::RunFetch(ctx, c.fetch_options);
   return dem::client::kExitUsage;
 }
@@ -227,8 +291,8 @@ int main(int argc, char** argv) {
     return dem::client::kExitUsage;
   }
   if (app.get_subcommands().empty()) {
-    std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel, fetch "
-                 "or plot (see demctl --help)\n";
+    std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel, delete, "
+                 "fetch or plot (see demctl --help)\n";
     return dem::client::kExitUsage;
   }
   return Dispatch(c);

@@ -19,6 +19,7 @@ enum class StatusCode {
   kAborted,      // a stability guard stopped the run; the message names cause and step
   kUnavailable,  // the server is going away; retry later
   kInternal,
+  kUnauthenticated,  // no valid credentials
 };
 
 class [[nodiscard]] Status {
@@ -43,6 +44,12 @@ inline Status Cancelled(std::string m) { return {StatusCode::kCancelled, std::mo
 inline Status Aborted(std::string m) { return {StatusCode::kAborted, std::move(m)}; }
 inline Status Internal(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
 inline Status NotFound(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
+inline Status ResourceExhausted(std::string m) {
+  return {StatusCode::kResourceExhausted, std::move(m)};
+}
+inline Status FailedPrecondition(std::string m) {
+  return {StatusCode::kFailedPrecondition, std::move(m)};
+}
 
 template <typename T>
 class [[nodiscard]] StatusOr {

@@ -1,14 +1,13 @@
 // The service in two layers, as in gRPC's route_guide: DemServiceHandler implements every rpc on
-// plain protobuf messages and callbacks (testable without a network), and GrpcDemService is the
-// thin transport adapter that maps grpc::ServerContext / ServerWriter and status codes onto it.
+// plain protobuf messages, a Caller and callbacks (testable without a network), and the transport
+// in server/grpc_service.h maps gRPC's callback API, credentials and status codes onto it.
 #pragma once
 
 #include <functional>
 
-#include <grpcpp/grpcpp.h>
-
 #include "common/status.h"
-#include "dem/v1/dem.grpc.pb.h"
+#include "dem/v1/dem.pb.h"
+#include "server/auth.h"
 #include "server/job_queue.h"
 
 namespace dem {
@@ -17,42 +16,36 @@ class DemServiceHandler {
  public:
   explicit DemServiceHandler(JobQueue* queue) : queue_(queue) {}
 
-  Status SubmitJob(const v1::SubmitJobRequest& req, v1::SubmitJobResponse* resp);
-  Status GetJob(const v1::GetJobRequest& req, v1::Job* resp);
-  Status ListJobs(const v1::ListJobsRequest& req, v1::ListJobsResponse* resp);
-  Status CancelJob(const v1::CancelJobRequest& req, v1::Job* resp);
-  // `write` returns false when the client has gone; `stop` is polled between events.
-  Status WatchJob(const v1::WatchJobRequest& req,
+  Status SubmitJob(const Caller& caller, const v1::SubmitJobRequest& req,
+                   v1::SubmitJobResponse* resp);
+  Status GetJob(const Caller& caller, const v1::GetJobRequest& req, v1::Job* resp);
+  Status ListJobs(const Caller& caller, const v1::ListJobsRequest& req, v1::ListJobsResponse* resp);
+  Status CancelJob(const Caller& caller, const v1::CancelJobRequest& req, v1::Job* resp);
+  Status DeleteJob(const Caller& caller, const v1::DeleteJobRequest& req,
+                   v1::DeleteJobResponse* resp);
+  // Blocking form for in-process use: `write` returns false when the client has gone; `stop` is
+  // polled between events. The gRPC transport streams from WatchLog() without a thread per call.
+  Status WatchJob(const Caller& caller, const v1::WatchJobRequest& req,
                   const std::function<bool(const v1::JobEvent&)>& write,
                   const std::function<bool()>& stop);
-  Status FetchResult(const v1::FetchResultRequest& req,
+  StatusOr<std::shared_ptr<EventLog>> WatchLog(const Caller& caller,
+                                               const v1::WatchJobRequest& req);
+
+  // The file and range of a fetch: FetchResult streams it chunk by chunk.
+  struct FetchPlan {
+    JobQueue::ResultRef ref;
+    int64_t offset = 0;
+  };
+  StatusOr<FetchPlan> PlanFetch(const Caller& caller, const v1::FetchResultRequest& req);
+  // Reads the chunk at `offset` (at most kChunkBytes); an empty chunk data at the end.
+  static StatusOr<v1::ResultChunk> ReadChunk(const JobQueue::ResultRef& ref, int64_t offset);
+  Status FetchResult(const Caller& caller, const v1::FetchResultRequest& req,
                      const std::function<bool(const v1::ResultChunk&)>& write);
 
   static constexpr size_t kChunkBytes = 1 << 20;
 
  private:
   JobQueue* queue_;
-};
-
-grpc::Status ToGrpcStatus(const Status& status);
-
-class GrpcDemService final : public v1::DemService::Service {
- public:
-  explicit GrpcDemService(DemServiceHandler* handler) : handler_(handler) {}
-
-  grpc::Status SubmitJob(grpc::ServerContext*, const v1::SubmitJobRequest*,
-                         v1::SubmitJobResponse*) override;
-  grpc::Status GetJob(grpc::ServerContext*, const v1::GetJobRequest*, v1::Job*) override;
-  grpc::Status ListJobs(grpc::ServerContext*, const v1::ListJobsRequest*,
-                        v1::ListJobsResponse*) override;
-  grpc::Status CancelJob(grpc::ServerContext*, const v1::CancelJobRequest*, v1::Job*) override;
-  grpc::Status WatchJob(grpc::ServerContext*, const v1::WatchJobRequest*,
-                        grpc::ServerWriter<v1::JobEvent>*) override;
-  grpc::Status FetchResult(grpc::ServerContext*, const v1::FetchResultRequest*,
-                           grpc::ServerWriter<v1::ResultChunk>*) override;
-
- private:
-  DemServiceHandler* handler_;
 };
 
 }  // namespace dem

@@ -1,9 +1,17 @@
 #include "server/job_queue.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 
 #include <spdlog/spdlog.h>
 
@@ -29,10 +37,29 @@ double UnixNow() {
 struct JobQueue::Entry {
   v1::Job job;
   SimConfig config;
-  std::deque<v1::JobEvent> events;  // the last max_events_per_job events
-  uint64_t next_seq = 1;
+  std::shared_ptr<EventLog> log;
   std::atomic<bool> cancel_requested{false};
 };
+
+namespace {
+
+const Caller& LocalAdmin() {
+  static const Caller caller{kLocalUser, true};
+  return caller;
+}
+
+Status NoSuchJob(const std::string& id) { return NotFound("no job with id '" + id + "'"); }
+
+// Settling at its upper bound, then warm-up and window: what Progress.total_steps starts at.
+int64_t EstimatedSteps(const SimConfig& c) {
+  const double period = 60.0 / c.rpm;
+  const double t = c.settle_time + (c.warmup_revolutions + c.sample_revolutions) * period;
+  return static_cast<int64_t>(std::ceil(t / c.dt()));
+}
+
+int64_t EstimatedJobBytes(const SimConfig& c) { return 0; }  // TODO(merge mem): EstimateJobMemory
+
+}  // namespace
 
 // Bridges the engine's callbacks (on the worker thread) to the job's event log.
 class JobQueue::Observer : public RunObserver {
@@ -137,28 +164,53 @@ StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
     } else if (config.ok()) {
       entry->config = *config;
     }
-    if (job.state() == v1::JOB_STATE_RUNNING || job.state() == v1::JOB_STATE_QUEUED) {
-      job.set_state(v1::JOB_STATE_QUEUED);
+    if (job.state() == v1::JOB_STATE_RUNNING) q->RecoverCrashed(job);
+    if (job.state() == v1::JOB_STATE_QUEUED) {
       job.clear_progress();  // the last attempt's; the next one reports its own
-      q->pending_.push_back(job.id());
+      q->pending_.push_back(JobNumber(job.id()));
       ++requeued;
       (void)q->store_->Update(job);
     }
-    entry->next_seq = job.last_event_seq() + 1;
+    entry->log = std::make_shared<EventLog>(q->options_.events, job.last_event_seq() + 1,
+                                            q->notifier_.get());
     entry->job = std::move(job);
     v1::JobEvent ev;
     ev.set_state(entry->job.state());
     ev.set_message(entry->job.message());
     q->PushEvent(*entry, std::move(ev));
-    q->jobs_[entry->job.id()] = std::move(entry);
+    q->jobs_[JobNumber(entry->job.id())] = std::move(entry);
   }
   spdlog::info("job store {}: {} jobs, {} requeued", q->options_.data_dir, q->jobs_.size(),
                requeued);
   return q;
 }
 
+void JobQueue::RecoverCrashed(v1::Job& job) {
+  // A clean shutdown stores its interrupted jobs as QUEUED: RUNNING here means the server died.
+  job.set_crashes(job.crashes() + 1);
+  const int64_t step = std::max(job.checkpoint_step(), job.progress().step());
+  if (options_.max_crashes > 0 && job.crashes() >= options_.max_crashes) {
+    job.set_state(v1::JOB_STATE_FAILED);
+    job.set_message("not run again: the server stopped abnormally during " +
+                    std::to_string(job.crashes()) + " of its runs (the last at step " +
+                    std::to_string(step) +
+                    "); see the server log of that time (demd --max-crashes)");
+    job.set_finished_unix_s(UnixNow());
+    spdlog::error("job {}: {}", job.id(), job.message());
+    (void)store_->Update(job);
+    return;
+  }
+  spdlog::warn(
+      "job {}: the server stopped abnormally while it ran (crash {} of at most {}); "
+      "running it again",
+      job.id(), job.crashes(), options_.max_crashes);
+  job.set_state(v1::JOB_STATE_QUEUED);
+}
+
 JobQueue::JobQueue(JobQueueOptions options, std::unique_ptr<JobStore> store)
-    : options_(std::move(options)), store_(std::move(store)) {}
+    : options_(std::move(options)),
+      store_(std::move(store)),
+      notifier_(std::make_unique<Notifier>()) {}
 
 JobQueue::~JobQueue() { Shutdown(); }
 
@@ -166,6 +218,7 @@ void JobQueue::Start() {
   std::lock_guard<std::mutex> lock(mu_);
   if (!workers_.empty() || shutting_down_) return;
   for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  if (options_.retain_days > 0) janitor_ = std::thread([this] { JanitorLoop(); });
   spdlog::info("{} workers, {} threads per job", options_.workers,
                options_.limits.hardware_threads);
 }
@@ -179,9 +232,54 @@ void JobQueue::Shutdown() {
   }
   Failpoint("drain");  // submissions refused, running jobs told to save
   work_cv_.notify_all();
-  event_cv_.notify_all();
+  janitor_cv_.notify_all();
   for (std::thread& t : workers_) t.join();
   workers_.clear();
+  if (janitor_.joinable()) janitor_.join();
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto& [n, e] : jobs_) e->log->Close();  // watchers: UNAVAILABLE, resume elsewhere
+}
+
+void JobQueue::JanitorLoop() {
+  // Often enough that nothing outlives its retention by more than a tenth of it (at most 10 min).
+  const double period_s = std::clamp(options_.retain_days * 86400.0 / 10.0, 0.05, 600.0);
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!shutting_down_) {
+    lock.unlock();
+    ApplyRetention();
+    lock.lock();
+    janitor_cv_.wait_for(lock, std::chrono::duration<double>(period_s),
+                         [&] { return shutting_down_; });
+  }
+}
+
+void JobQueue::ApplyRetention() {
+  if (options_.retain_days <= 0) return;
+  const double cutoff = UnixNow() - options_.retain_days * 86400.0;
+  std::vector<std::string> old;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [n, e] : jobs_) {
+      if (IsTerminal(e->job.state()) && e->job.finished_unix_s() < cutoff)
+        old.push_back(e->job.id());
+    }
+  }
+  for (const std::string& id : old) {
+    StatusOr<int64_t> freed = Delete(id, LocalAdmin());
+    if (freed.ok())
+      spdlog::info("job {} deleted after {} days (--retain-days)", id, options_.retain_days);
+  }
+}
+
+std::string JobQueue::Scrub(std::string message) const {
+  std::error_code ec;
+  const std::string dir = std::filesystem::absolute(options_.data_dir, ec).string();
+  for (const std::string& d : {dir + "/", options_.data_dir + "/"}) {
+    if (d.size() < 2) continue;
+    for (size_t at; (at = message.find(d)) != std::string::npos;)
+      message.replace(at, d.size(), "DATA_DIR");
+  }
+  return message;
 }
 
 std::string JobQueue::ResultPath(const std::string& id) const {
@@ -223,14 +321,11 @@ std::string JobQueue::CheckpointPath(const std::string& id) const {
 }
 
 void JobQueue::PushEvent(Entry& entry, v1::JobEvent event) {
-  entry.job.set_last_event_seq(entry.next_seq);
-  event.set_seq(entry.next_seq++);
-  entry.events.push_back(std::move(event));
-  while (entry.events.size() > options_.max_events_per_job) entry.events.pop_front();
-  event_cv_.notify_all();
+  entry.job.set_last_event_seq(entry.log->Push(std::move(event)));
 }
 
-void JobQueue::SetState(Entry& entry, v1::JobState state, const std::string& message) {
+void JobQueue::SetState(Entry& entry, v1::JobState state, const std::string& raw_message) {
+  const std::string message = Scrub(raw_message);
   entry.job.set_state(state);
   entry.job.set_message(message);
   if (state == v1::JOB_STATE_RUNNING) entry.job.set_started_unix_s(UnixNow());
@@ -244,11 +339,11 @@ void JobQueue::SetState(Entry& entry, v1::JobState state, const std::string& mes
 }
 
 const JobQueue::Entry* JobQueue::FindFinishedTwin(const std::string& spec_sha256) const {
-  for (const auto& [id, e] : jobs_) {
+  for (const auto& [n, e] : jobs_) {
     const v1::Job& j = e->job;
     std::error_code ec;
     if (j.state() == v1::JOB_STATE_SUCCEEDED && j.spec_sha256() == spec_sha256 &&
-        j.engine_build() == EngineBuildId() && std::filesystem::exists(ResultPath(id), ec))
+        j.engine_build() == EngineBuildId() && std::filesystem::exists(ResultPath(j.id()), ec))
       return e.get();
   }
   return nullptr;
@@ -283,119 +378,265 @@ bool JobQueue::TakeCachedResult(Entry& entry, const Entry& twin) {
 }
 
 StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, bool new_run) {
+  return Submit(spec, LocalAdmin(), SubmitOptions{new_run, ""});
+}
+
+StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller,
+                                   const SubmitOptions& options) {
+  if (options.request_id.size() > 128 ||
+      std::any_of(options.request_id.begin(), options.request_id.end(),
+                  [](char c) { return c < 0x21 || c > 0x7e; }))
+    return InvalidArgument("request_id must be at most 128 printable ASCII characters");
   StatusOr<SimConfig> config = SpecToConfig(spec, options_.limits);
   if (!config.ok()) return config.status();
   auto entry = std::make_shared<Entry>();
   entry->config = *config;
+  entry->log = std::make_shared<EventLog>(options_.events, 1, notifier_.get());
   v1::Job& job = entry->job;
   *job.mutable_spec() = spec;
   job.set_state(v1::JOB_STATE_QUEUED);
   job.set_created_unix_s(UnixNow());
+  job.set_owner(caller.user);
+  job.set_request_id(options.request_id);
   job.set_particle_count(BedParticleCount(*config));
   job.set_wall_particle_count(EstimatedWallParticleCount(*config));
+  job.set_estimated_particle_steps(job.particle_count() * EstimatedSteps(*config));
+  job.set_memory_estimate_bytes(EstimatedJobBytes(*config));
   job.set_spec_sha256(Sha256::Hex(EffectiveSpecJson(spec, *config)));
   std::lock_guard<std::mutex> lock(mu_);
   if (shutting_down_) return Status(StatusCode::kUnavailable, "server is shutting down");
+  if (!options.request_id.empty()) {
+    for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
+      const v1::Job& earlier = it->second->job;
+      if (earlier.request_id() == options.request_id && earlier.owner() == caller.user)
+        return earlier;  // a retry: the job it created, whatever its spec
+    }
+  }
+  if (Status q = CheckQuotas(job, caller); !q.ok()) return q;
   v1::JobEvent ev;
   ev.set_state(v1::JOB_STATE_QUEUED);
   PushEvent(*entry, std::move(ev));  // before Insert, so the stored record counts this event
   Status s = store_->Insert(&job);
   if (!s.ok()) return s;
-  jobs_[job.id()] = entry;
-  if (!new_run) {
+  jobs_[JobNumber(job.id())] = entry;
+  if (!options.new_run) {
     const Entry* twin = FindFinishedTwin(job.spec_sha256());
     if (twin != nullptr && TakeCachedResult(*entry, *twin)) return job;
   }
-  pending_.push_back(job.id());
+  pending_.push_back(JobNumber(job.id()));
   work_cv_.notify_one();
-  spdlog::info("job {} queued: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(),
-               spec.fill(), spec.roughness(), spec.rpm(), spec.d(), job.particle_count());
+  spdlog::info("job {} queued for {}: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(),
+               job.owner(), spec.fill(), spec.roughness(), spec.rpm(), spec.d(),
+               job.particle_count());
   return job;
 }
 
-StatusOr<v1::Job> JobQueue::Get(const std::string& id) const {
+namespace {
+
+std::string Sci(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+std::string GiB(double bytes) { return Sci(bytes / double(1 << 30)) + " GiB"; }
+
+}  // namespace
+
+Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller) const {
+  const QuotaOptions& q = options_.quotas;
+  const double steps = static_cast<double>(job.estimated_particle_steps());
+  if (q.max_job_particle_steps > 0 && steps > q.max_job_particle_steps) {
+    return ResourceExhausted("the job needs about " + Sci(steps) + " particle-steps (" +
+                             std::to_string(job.particle_count()) +
+                             " particles), above the limit per job of " +
+                             Sci(q.max_job_particle_steps) + " (demd --max-job-particle-steps)");
+  }
+  const double bytes = static_cast<double>(job.memory_estimate_bytes());
+  if (options_.max_job_memory_bytes > 0 && bytes > options_.max_job_memory_bytes) {
+    return ResourceExhausted("the job needs an estimated " + GiB(bytes) +
+                             " of memory, above the limit per job of " +
+                             GiB(options_.max_job_memory_bytes) + " (demd --max-job-memory)");
+  }
+  int queued = 0;
+  double day = 0.0;
+  const double since = UnixNow() - 86400.0;
+  for (const auto& [n, e] : jobs_) {
+    const v1::Job& j = e->job;
+    if (j.owner() != caller.user) continue;
+    if (j.state() == v1::JOB_STATE_QUEUED) ++queued;
+    if (j.created_unix_s() < since || !j.cached_from().empty()) continue;
+    // An ended job counts what it ran; a live or successful one its estimate.
+    const bool stopped = IsTerminal(j.state()) && j.state() != v1::JOB_STATE_SUCCEEDED;
+    day += stopped ? static_cast<double>(j.progress().step()) * j.particle_count()
+                   : static_cast<double>(j.estimated_particle_steps());
+  }
+  if (q.max_queued_per_user > 0 && queued >= q.max_queued_per_user) {
+    return ResourceExhausted("user " + caller.user + " has " + std::to_string(queued) +
+                             " jobs queued, the limit per user (demd --max-queued-per-user " +
+                             std::to_string(q.max_queued_per_user) + ")");
+  }
+  if (q.max_user_particle_steps_per_day > 0 && day + steps > q.max_user_particle_steps_per_day) {
+    return ResourceExhausted("user " + caller.user + " has submitted " + Sci(day) +
+                             " particle-steps in the last 24 h; this job's " + Sci(steps) +
+                             " more would pass the limit per user per day of " +
+                             Sci(q.max_user_particle_steps_per_day) +
+                             " (demd --max-user-particle-steps-per-day)");
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::shared_ptr<JobQueue::Entry>> JobQueue::Find(const std::string& id,
+                                                          const Caller& caller) const {
+  auto it = jobs_.find(JobNumber(id));
+  // Same answer for a job that does not exist and one the caller may not see.
+  if (it == jobs_.end() || !caller.Sees(it->second->job.owner())) return NoSuchJob(id);
+  return it->second;
+}
+
+StatusOr<v1::Job> JobQueue::Get(const std::string& id) const { return Get(id, LocalAdmin()); }
+
+StatusOr<v1::Job> JobQueue::Get(const std::string& id, const Caller& caller) const {
   std::lock_guard<std::mutex> lock(mu_);
-  auto it = jobs_.find(id);
-  if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
-  return it->second->job;
+  auto e = Find(id, caller);
+  if (!e.ok()) return e.status();
+  return (*e)->job;
 }
 
 std::vector<v1::Job> JobQueue::List(v1::JobState state, int limit) const {
-  if (limit <= 0) limit = 1000;
-  std::vector<v1::Job> out;
-  std::lock_guard<std::mutex> lock(mu_);
-  for (auto it = jobs_.rbegin(); it != jobs_.rend() && static_cast<int>(out.size()) < limit; ++it) {
-    if (state == v1::JOB_STATE_UNSPECIFIED || it->second->job.state() == state)
-      out.push_back(it->second->job);
-  }
-  return out;
+  v1::ListJobsRequest req;
+  req.set_state(state);
+  req.set_limit(limit);
+  auto page = List(req, LocalAdmin());
+  return page.ok() ? std::move(page->jobs) : std::vector<v1::Job>{};
 }
 
-StatusOr<v1::Job> JobQueue::Cancel(const std::string& id) {
+StatusOr<JobQueue::ListPage> JobQueue::List(const v1::ListJobsRequest& req,
+                                            const Caller& caller) const {
+  if (req.limit() < 0 || req.limit() > 1000) {
+    return InvalidArgument("limit = " + std::to_string(req.limit()) +
+                           " is outside the allowed range [0, 1000]");
+  }
+  if (!caller.admin && !req.owner().empty() && req.owner() != caller.user)
+    return InvalidArgument("owner = '" + req.owner() + "': users list only their own jobs");
+  // The token is the number of the last job of the previous page: later submissions, with larger
+  // numbers, never shift the pages after it.
+  int64_t before = std::numeric_limits<int64_t>::max();
+  if (!req.page_token().empty()) {
+    before = JobNumber(req.page_token());
+    if (before < 0) return InvalidArgument("page_token is not one this server handed out");
+  }
+  const size_t limit = req.limit() == 0 ? 100 : static_cast<size_t>(req.limit());
+  const std::string& owner = caller.admin ? req.owner() : caller.user;
+  ListPage page;
   std::lock_guard<std::mutex> lock(mu_);
-  auto it = jobs_.find(id);
-  if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
-  Entry& e = *it->second;
+  for (auto it = std::make_reverse_iterator(jobs_.lower_bound(before)); it != jobs_.rend(); ++it) {
+    const v1::Job& job = it->second->job;
+    if (!owner.empty() && job.owner() != owner) continue;
+    if (req.state() != v1::JOB_STATE_UNSPECIFIED && job.state() != req.state()) continue;
+    if (page.jobs.size() == limit) {
+      page.next_page_token = page.jobs.back().id();
+      break;
+    }
+    page.jobs.push_back(job);
+  }
+  return page;
+}
+
+StatusOr<v1::Job> JobQueue::Cancel(const std::string& id) { return Cancel(id, LocalAdmin()); }
+
+StatusOr<v1::Job> JobQueue::Cancel(const std::string& id, const Caller& caller) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto found = Find(id, caller);
+  if (!found.ok()) return found.status();
+  Entry& e = **found;
   if (IsTerminal(e.job.state())) {
-    return Status(StatusCode::kFailedPrecondition,
-                  "job " + id + " has already ended (" + v1::JobState_Name(e.job.state()) + ")");
+    return FailedPrecondition("job " + id + " has already ended (" +
+                              v1::JobState_Name(e.job.state()) + ")");
   }
   e.cancel_requested = true;
   if (e.job.state() == v1::JOB_STATE_QUEUED) {
-    pending_.erase(std::remove(pending_.begin(), pending_.end(), id), pending_.end());
+    const int64_t n = JobNumber(id);
+    pending_.erase(std::remove(pending_.begin(), pending_.end(), n), pending_.end());
     SetState(e, v1::JOB_STATE_CANCELLED, "cancelled while queued");
   }
   // A running job sees cancel_requested at its next guard check; its worker records CANCELLED.
-  spdlog::info("job {} cancel requested", id);
+  spdlog::info("job {} cancel requested by {}", id, caller.user);
   return e.job;
+}
+
+StatusOr<int64_t> JobQueue::Delete(const std::string& id, const Caller& caller) {
+  std::shared_ptr<Entry> entry;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto found = Find(id, caller);
+    if (!found.ok()) return found.status();
+    entry = *found;
+    if (!IsTerminal(entry->job.state())) {
+      return FailedPrecondition("job " + id + " is " + v1::JobState_Name(entry->job.state()) +
+                                ": cancel it before deleting it");
+    }
+    if (Status s = store_->Delete(id); !s.ok()) return s;
+    jobs_.erase(JobNumber(id));
+  }
+  entry->log->Close();
+  int64_t freed = 0;
+  for (const std::string& path :
+       {ResultPath(id), XdmfPathFor(ResultPath(id)), CheckpointPath(id)}) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (!ec && std::filesystem::remove(path, ec)) freed += static_cast<int64_t>(size);
+  }
+  spdlog::info("job {} deleted by {} ({} bytes freed)", id, caller.user, freed);
+  return freed;
+}
+
+StatusOr<std::shared_ptr<EventLog>> JobQueue::Events(const std::string& id,
+                                                     const Caller& caller) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto e = Find(id, caller);
+  if (!e.ok()) return e.status();
+  return (*e)->log;
 }
 
 Status JobQueue::Watch(const std::string& id, uint64_t from_seq,
                        const std::function<bool(const v1::JobEvent&)>& write,
                        const std::function<bool()>& stop) const {
-  std::shared_ptr<Entry> entry;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    auto it = jobs_.find(id);
-    if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
-    entry = it->second;
-  }
+  return Watch(id, LocalAdmin(), from_seq, write, stop);
+}
+
+Status JobQueue::Watch(const std::string& id, const Caller& caller, uint64_t from_seq,
+                       const std::function<bool(const v1::JobEvent&)>& write,
+                       const std::function<bool()>& stop) const {
+  StatusOr<std::shared_ptr<EventLog>> found = Events(id, caller);
+  if (!found.ok()) return found.status();
+  const EventLog& log = **found;
   uint64_t next = std::max<uint64_t>(from_seq, 1);
   while (true) {
-    std::vector<v1::JobEvent> batch;
-    bool ended;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      event_cv_.wait_for(lock, std::chrono::milliseconds(250), [&] {
-        return shutting_down_ || entry->next_seq > next || IsTerminal(entry->job.state());
-      });
-      for (const v1::JobEvent& ev : entry->events) {
-        if (ev.seq() >= next) batch.push_back(ev);
-      }
-      ended = IsTerminal(entry->job.state());
-      // A watcher that asks past the end of a finished job still learns how it ended.
-      if (batch.empty() && ended && !entry->events.empty() && next >= entry->next_seq) {
-        batch.push_back(entry->events.back());
-      }
-      if (shutting_down_ && batch.empty()) {
-        return Status(StatusCode::kUnavailable,
-                      "server is shutting down; resume with from_seq = " + std::to_string(next));
-      }
+    log.WaitFor(next, std::chrono::milliseconds(250));
+    const std::vector<EventLog::Event> batch = log.Read(next, 64);
+    if (batch.empty() && log.closed()) {
+      return Status(StatusCode::kUnavailable,
+                    "server is shutting down; resume with from_seq = " + std::to_string(next));
     }
-    for (const v1::JobEvent& ev : batch) {
-      if (!write(ev)) return Status::Ok();
-      next = ev.seq() + 1;
+    for (const EventLog::Event& ev : batch) {
+      if (!write(*ev)) return Status::Ok();
+      next = ev->seq() + 1;
     }
-    if (ended && next >= entry->next_seq) return Status::Ok();
+    if (log.ended() && next >= log.next_seq()) return Status::Ok();
     if (stop()) return Status::Ok();
   }
 }
 
 StatusOr<JobQueue::ResultRef> JobQueue::Result(const std::string& id) const {
+  return Result(id, LocalAdmin());
+}
+
+StatusOr<JobQueue::ResultRef> JobQueue::Result(const std::string& id, const Caller& caller) const {
   std::lock_guard<std::mutex> lock(mu_);
-  auto it = jobs_.find(id);
-  if (it == jobs_.end()) return Status(StatusCode::kNotFound, "no job with id '" + id + "'");
-  const v1::Job& job = it->second->job;
+  auto e = Find(id, caller);
+  if (!e.ok()) return e.status();
+  const v1::Job& job = (*e)->job;
   if (job.state() != v1::JOB_STATE_SUCCEEDED) {
     return Status(StatusCode::kFailedPrecondition,
                   "job " + id + " has no result: it is " + v1::JobState_Name(job.state()));
@@ -403,15 +644,37 @@ StatusOr<JobQueue::ResultRef> JobQueue::Result(const std::string& id) const {
   return ResultRef{ResultPath(id), job.result_size_bytes(), job.result_sha256()};
 }
 
+std::shared_ptr<JobQueue::Entry> JobQueue::TakeRunnable() {
+  const int limit = options_.quotas.max_running_per_user;
+  std::map<std::string, int> running;
+  if (limit > 0) {
+    for (const auto& [n, e] : jobs_)
+      if (e->job.state() == v1::JOB_STATE_RUNNING) ++running[e->job.owner()];
+  }
+  for (auto it = pending_.begin(); it != pending_.end(); ++it) {
+    std::shared_ptr<Entry> e = jobs_.at(*it);
+    if (limit > 0 && running[e->job.owner()] >= limit) continue;  // that user waits, not others
+    pending_.erase(it);
+    return e;
+  }
+  return nullptr;
+}
+
 void JobQueue::WorkerLoop() {
+  // Simulation threads (this one and the OpenMP team it starts, which inherits it) run at a lower
+  // priority than the gRPC threads, so that the service answers promptly while jobs use every core.
+  if (options_.worker_nice > 0 &&
+      setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.worker_nice) != 0)
+    spdlog::warn("cannot lower the workers' priority: {}", std::strerror(errno));
   while (true) {
     std::shared_ptr<Entry> entry;
     {
       std::unique_lock<std::mutex> lock(mu_);
-      work_cv_.wait(lock, [&] { return shutting_down_ || !pending_.empty(); });
-      if (shutting_down_) return;
-      entry = jobs_.at(pending_.front());
-      pending_.pop_front();
+      work_cv_.wait(lock, [&] { return shutting_down_ || (entry = TakeRunnable()) != nullptr; });
+      if (shutting_down_) {
+        if (entry) pending_.push_front(JobNumber(entry->job.id()));
+        return;
+      }
       entry->job.set_attempts(entry->job.attempts() + 1);
       entry->job.set_engine_build(EngineBuildId());
       SetState(*entry, v1::JOB_STATE_RUNNING, "");
@@ -427,7 +690,7 @@ std::unique_ptr<CheckpointReader> JobQueue::StartingPoint(Entry& entry,
     std::lock_guard<std::mutex> lock(mu_);
     v1::JobEvent ev;
     ev.set_state(v1::JOB_STATE_RUNNING);
-    ev.set_message(message);
+    ev.set_message(Scrub(message));
     PushEvent(entry, std::move(ev));
     (void)store_->Update(entry.job);
     spdlog::info("job {}: {}", entry.job.id(), message);
@@ -497,9 +760,10 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
     SetState(*entry, v1::JOB_STATE_SUCCEEDED, "");
     spdlog::info("job {} succeeded", id);
   } else if (interrupted) {
-    // Server shutdown: leave it RUNNING in the store so that the next server resumes it from the
-    // checkpoint just written.
-    (void)store_->Update(entry->job);
+    // Server shutdown: QUEUED in the store, so that the next server resumes it from the
+    // checkpoint just written (RUNNING there would mean a crash, RecoverCrashed).
+    SetState(*entry, v1::JOB_STATE_QUEUED,
+             "requeued by a server shutdown at step " + std::to_string(checkpointer.last_step()));
     spdlog::warn("job {} interrupted by shutdown at step {}; it resumes from there at restart", id,
                  checkpointer.last_step());
   } else if (info.status().code() == StatusCode::kCancelled) {
@@ -509,6 +773,7 @@ void JobQueue::RunOne(const std::shared_ptr<Entry>& entry) {
     SetState(*entry, v1::JOB_STATE_FAILED, info.status().message());
     spdlog::warn("job {} failed: {}", id, info.status().message());
   }
+  work_cv_.notify_all();  // its owner may now be below max_running_per_user
 }
 
 }  // namespace dem

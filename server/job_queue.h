@@ -18,18 +18,42 @@
 #include "common/status.h"
 #include "core/scene/sim_config.h"
 #include "dem/v1/dem.pb.h"
+#include "server/auth.h"
 #include "server/checkpoint_file.h"
+#include "server/event_log.h"
 #include "server/job_checkpointer.h"
 #include "server/job_store.h"
 #include "server/spec_validation.h"
 
 namespace dem {
 
+// What one user may hold and spend; each refusal is RESOURCE_EXHAUSTED naming the limit and its
+// value. 0 = no limit.
+struct QuotaOptions {
+  int max_queued_per_user = 100;
+  int max_running_per_user = 0;  // 0 = as many as there are workers
+  // Bed particles x estimated steps: 1e13 is about a week of this engine on 2 cores.
+  double max_job_particle_steps = 1e13;
+  // Over the jobs a user submitted in the last 24 h (ended ones count the steps they ran).
+  double max_user_particle_steps_per_day = 5e13;
+};
+
 struct JobQueueOptions {
   std::string data_dir;
   int workers = 1;
   ServerLimits limits;  // hardware_threads is the per-job share of the cores
-  size_t max_events_per_job = 4096;
+  QuotaOptions quotas;
+  // Largest memory estimate of a job accepted, bytes; 0 = no limit (demd sets a share of the
+  // physical memory per worker).
+  double max_job_memory_bytes = 0;
+  EventLogLimits events;
+  // Nice value of the worker threads (and their OpenMP teams): above the gRPC threads', so that
+  // the service stays responsive while jobs load every core. 0 = same priority.
+  int worker_nice = 10;
+  // A job during which the server stopped abnormally this many times is FAILED, not run again.
+  int max_crashes = 3;
+  // Ended jobs (record, result, checkpoint) are deleted this long after they ended; 0 = kept.
+  double retain_days = 0.0;
   // Wall time between checkpoints of a running job (DATA_DIR/checkpoints/ID.h5); each phase
   // change and a shutdown also write one.
   double checkpoint_interval_s = 600.0;
@@ -50,17 +74,41 @@ class JobQueue {
   // server on this data dir runs them again.
   void Shutdown();
 
-  // `new_run`: run even when an identical job already succeeded on this build (else that job's
-  // result is returned at once, as a new SUCCEEDED job marked cached_from).
+  // Every call names its caller: a job of another user is NOT_FOUND unless the caller is admin.
+  // The overloads without one act as the local admin (tests, `demd run`).
+  struct SubmitOptions {
+    // Run even when an identical job already succeeded on this build (else that job's result is
+    // returned at once, as a new SUCCEEDED job marked cached_from).
+    bool new_run = false;
+    // Idempotency key: the caller's earlier job with this key is returned instead.
+    std::string request_id;
+  };
+  StatusOr<v1::Job> Submit(const v1::JobSpec& spec, const Caller& caller,
+                           const SubmitOptions& options);
   StatusOr<v1::Job> Submit(const v1::JobSpec& spec, bool new_run = false);
+  StatusOr<v1::Job> Get(const std::string& id, const Caller& caller) const;
   StatusOr<v1::Job> Get(const std::string& id) const;
-  // Newest first; `state` UNSPECIFIED lists all; `limit` <= 0 means 1000.
-  std::vector<v1::Job> List(v1::JobState state, int limit) const;
-  StatusOr<v1::Job> Cancel(const std::string& id);
 
+  struct ListPage {
+    std::vector<v1::Job> jobs;
+    std::string next_page_token;
+  };
+  // Newest first (by job number); `limit` <= 0 means 100.
+  StatusOr<ListPage> List(const v1::ListJobsRequest& request, const Caller& caller) const;
+  std::vector<v1::Job> List(v1::JobState state, int limit) const;
+  StatusOr<v1::Job> Cancel(const std::string& id, const Caller& caller);
+  StatusOr<v1::Job> Cancel(const std::string& id);
+  // Removes an ended job's record, result and checkpoint; returns the bytes freed.
+  StatusOr<int64_t> Delete(const std::string& id, const Caller& caller);
+
+  // The job's event log, for watchers (the gRPC reactor subscribes to it).
+  StatusOr<std::shared_ptr<EventLog>> Events(const std::string& id, const Caller& caller) const;
   // Calls `write` for each event with seq >= from_seq, in order, until the job has ended and its
   // terminal event was written. Returns early (Ok) when `write` returns false or `stop()` turns
-  // true.
+  // true. Blocks its thread: for in-process use; the server streams with Events().
+  Status Watch(const std::string& id, const Caller& caller, uint64_t from_seq,
+               const std::function<bool(const v1::JobEvent&)>& write,
+               const std::function<bool()>& stop) const;
   Status Watch(const std::string& id, uint64_t from_seq,
                const std::function<bool(const v1::JobEvent&)>& write,
                const std::function<bool()>& stop) const;
@@ -71,9 +119,15 @@ class JobQueue {
     int64_t size = 0;
     std::string sha256;
   };
+  StatusOr<ResultRef> Result(const std::string& id, const Caller& caller) const;
   StatusOr<ResultRef> Result(const std::string& id) const;
 
+  // Deletes ended jobs older than retain_days (a janitor thread calls it; tests may too).
+  void ApplyRetention();
+
   const JobQueueOptions& options() const { return options_; }
+  // Replaces the data dir's path in a message for clients (they never see server paths).
+  std::string Scrub(std::string message) const;
 
  private:
   struct Entry;
@@ -81,11 +135,22 @@ class JobQueue {
 
   JobQueue(JobQueueOptions options, std::unique_ptr<JobStore> store);
   void WorkerLoop();
+  void JanitorLoop();
+  // The next pending job whose owner is below max_running_per_user, removed from pending_; null
+  // when none. Requires mu_.
+  std::shared_ptr<Entry> TakeRunnable();
+  // The entry of `id` if `caller` may see it. Requires mu_.
+  StatusOr<std::shared_ptr<Entry>> Find(const std::string& id, const Caller& caller) const;
+  // Quotas and the memory limit for a new job of `caller`. Requires mu_.
+  Status CheckQuotas(const v1::Job& job, const Caller& caller) const;
+  // A job found RUNNING at start: the last server died during it. Counts the crash and requeues
+  // it, or fails it at max_crashes.
+  void RecoverCrashed(v1::Job& job);
   void RunOne(const std::shared_ptr<Entry>& entry);
   // The job's checkpoint to resume from, else a shared settled bed, else null; says which in the
   // job's events.
   std::unique_ptr<CheckpointReader> StartingPoint(Entry& entry, JobCheckpointer& checkpointer);
-  // Appends an event (assigning its seq) and wakes watchers. Requires mu_.
+  // Appends an event (assigning its seq) and wakes watchers (through notifier_). Requires mu_.
   void PushEvent(Entry& entry, v1::JobEvent event);
   // Moves a job to `state`, persists it and emits the state event. Requires mu_.
   void SetState(Entry& entry, v1::JobState state, const std::string& message);
@@ -107,12 +172,17 @@ class JobQueue {
 
   mutable std::mutex mu_;
   std::condition_variable work_cv_;
-  mutable std::condition_variable event_cv_;
-  std::map<std::string, std::shared_ptr<Entry>> jobs_;
-  std::deque<std::string> pending_;
+  // By job number, so that iteration is in submission order.
+  std::map<int64_t, std::shared_ptr<Entry>> jobs_;
+  std::deque<int64_t> pending_;
   bool shutting_down_ = false;
   std::atomic<bool> interrupt_{false};
   std::vector<std::thread> workers_;
+  std::thread janitor_;
+  std::condition_variable janitor_cv_;
+  // Runs watchers' wake-ups. Logs push to it only while the queue runs; destroyed first (last
+  // member), it delivers what Shutdown's closing of the logs queued, then joins.
+  std::unique_ptr<Notifier> notifier_;
 };
 
 bool IsTerminal(v1::JobState state);

@@ -29,6 +29,16 @@ Status Damaged(const std::string& path, const std::string& why) {
 
 }  // namespace
 
+int64_t JobNumber(const std::string& id) {
+  if (id.size() < 3 || id.size() > 20 || id.compare(0, 2, "j-") != 0) return -1;
+  int64_t n = 0;
+  for (size_t i = 2; i < id.size(); ++i) {
+    if (id[i] < '0' || id[i] > '9') return -1;
+    n = n * 10 + (id[i] - '0');
+  }
+  return n;
+}
+
 StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   sqlite3* db = nullptr;
   if (sqlite3_open_v2(path.c_str(), &db,
@@ -117,6 +127,16 @@ Status JobStore::Update(const v1::Job& job) {
   return Status::Ok();
 }
 
+Status JobStore::Delete(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt st;
+  sqlite3_prepare_v2(db_, "DELETE FROM jobs WHERE id = ?", -1, &st.s, nullptr);
+  sqlite3_bind_text(st.s, 1, id.c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE)
+    return Internal(std::string("job store delete: ") + sqlite3_errmsg(db_));
+  return Status::Ok();
+}
+
 Status JobStore::ReserveIdsThrough(int64_t n) {
   std::lock_guard<std::mutex> lock(mu_);
   const std::string v = std::to_string(n);
@@ -139,6 +159,9 @@ StatusOr<std::vector<v1::Job>> JobStore::LoadAll() {
     const void* data = sqlite3_column_blob(st.s, 0);
     const int size = sqlite3_column_bytes(st.s, 0);
     if (!job.ParseFromArray(data, size)) return Damaged(path_, "a job record does not parse");
+    // Records of older servers may hold unknown (possibly deeply nested) fields that clients
+    // would choke on: they never leave the store again.
+    job.DiscardUnknownFields();
     if (job.id().empty()) continue;  // never acknowledged: older demd crashed inside Insert
     jobs.push_back(std::move(job));
   }

@@ -15,6 +15,10 @@ struct sqlite3;
 
 namespace dem {
 
+// The number of an id "j-000017" (17), or -1 when `id` is not of that form. Jobs are ordered by
+// it, never by the id's text (j-1000000 comes after j-999999).
+int64_t JobNumber(const std::string& id);
+
 class JobStore {
  public:
   static StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path);
@@ -26,6 +30,8 @@ class JobStore {
   Status Insert(v1::Job* job);
   // Replaces the stored record of an existing job.
   Status Update(const v1::Job& job);
+  // Removes a job's record (DeleteJob, retention); Ok when there was none.
+  Status Delete(const std::string& id);
   // Ids after this store's start at j-(n+1) or later, so that a new jobs.db next to older
   // results never hands out a used id.
   Status ReserveIdsThrough(int64_t n);

@@ -1,7 +1,11 @@
 // demd: the tumbler DEM server.
 //   demd serve --listen 127.0.0.1:50051 --data-dir DIR --workers N   queue and run jobs over gRPC
 //   demd run --spec job.json --out result.h5                         one job in the foreground
+#include <arpa/inet.h>
+#include <netdb.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -17,8 +21,11 @@
 #include <CLI/CLI.hpp>
 
 #include "common/version.h"
+#include "server/auth.h"
 #include "server/dem_service.h"
+#include "server/flag_values.h"
 #include "server/foreground_run.h"
+#include "server/grpc_service.h"
 #include "server/job_checkpointer.h"
 #include "server/job_queue.h"
 #include "server/job_runner.h"
@@ -33,40 +40,153 @@ struct ServeFlags {
   std::string port_file;
   std::string checkpoint_interval = "10min";
   bool no_bed_sharing = false;
+  std::string tls_cert, tls_key, tls_client_ca, tokens;
+  bool insecure = false;
+  std::string max_job_memory;  // empty: 80% of the physical memory / workers
   dem::JobQueueOptions queue;  // data_dir defaults to demd-data (AddServeCommand)
 };
 
+std::string ReadFile(const std::string& path, bool* ok) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  *ok = static_cast<bool>(in);
+  return text.str();
+}
+
+bool IsLoopback(const std::string& host) {
+  return host == "localhost" || host.rfind("127.", 0) == 0 || host == "[::1]" || host == "::1";
+}
+
+// gRPC binds port 0 once per polling thread, each to a different free port (grpc/grpc#24730):
+// pick one free port first and bind that. The port could be taken in between; then the build
+// fails and we say so.
+std::string ResolvePortZero(const std::string& listen) {
+  const size_t colon = listen.rfind(':');
+  if (colon == std::string::npos || listen.substr(colon + 1) != "0") return listen;
+  std::string host = listen.substr(0, colon);
+  const std::string bare =
+      host.size() > 2 && host.front() == '[' ? host.substr(1, host.size() - 2) : host;
+  addrinfo hints{}, *res = nullptr;
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_PASSIVE;
+  if (getaddrinfo(bare.empty() ? nullptr : bare.c_str(), "0", &hints, &res) != 0) return listen;
+  int port = 0;
+  const int fd = socket(res->ai_family, SOCK_STREAM, 0);
+  if (fd >= 0 && bind(fd, res->ai_addr, res->ai_addrlen) == 0) {
+    sockaddr_storage addr{};
+    socklen_t len = sizeof addr;
+    getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+    port = addr.ss_family == AF_INET6 ? ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port)
+                                      : ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
+  }
+  if (fd >= 0) close(fd);
+  freeaddrinfo(res);
+  return port == 0 ? listen : host + ":" + std::to_string(port);
+}
+
+// TLS from --tls-cert/--tls-key (and --tls-client-ca: clients must show a certificate it signed),
+// else plaintext.
+std::shared_ptr<grpc::ServerCredentials> ServerCredentials(const ServeFlags& f, bool* ok) {
+  *ok = true;
+  if (f.tls_cert.empty() && f.tls_key.empty()) return grpc::InsecureServerCredentials();
+  if (f.tls_cert.empty() || f.tls_key.empty()) {
+    spdlog::critical("--tls-cert and --tls-key go together");
+    *ok = false;
+    return nullptr;
+  }
+  grpc::SslServerCredentialsOptions opts;
+  bool read_cert = false, read_key = false, read_ca = true;
+  grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+  pair.cert_chain = ReadFile(f.tls_cert, &read_cert);
+  pair.private_key = ReadFile(f.tls_key, &read_key);
+  opts.pem_key_cert_pairs.push_back(pair);
+  if (!f.tls_client_ca.empty()) {
+    opts.pem_root_certs = ReadFile(f.tls_client_ca, &read_ca);
+    opts.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  if (!read_cert || !read_key || !read_ca) {
+    spdlog::critical("cannot read {}", !read_cert  ? f.tls_cert
+                                       : !read_key ? f.tls_key
+                                                   : f.tls_client_ca);
+    *ok = false;
+    return nullptr;
+  }
+  return grpc::SslServerCredentials(opts);
+}
+
+// Safe by default: an address other than loopback needs TLS and tokens, or --insecure.
+bool CheckExposure(const ServeFlags& f) {
+  const std::string host = f.listen.substr(0, f.listen.rfind(':'));
+  const bool tls = !f.tls_cert.empty(), tokens = !f.tokens.empty();
+  if (IsLoopback(host) || (tls && tokens)) return true;
+  const std::string missing = !tls && !tokens ? "TLS (--tls-cert, --tls-key) and tokens (--tokens)"
+                              : !tls          ? "TLS (--tls-cert, --tls-key)"
+                                              : "tokens (--tokens)";
+  if (!f.insecure) {
+    spdlog::critical(
+        "refusing to listen on {} without {}: anyone who reaches it could {}. Add "
+        "them, listen on loopback, or pass --insecure",
+        f.listen, missing,
+        tokens ? "read the tokens on the wire" : "list, cancel and fetch every job");
+    return false;
+  }
+  spdlog::warn("--insecure: listening on {} without {}", f.listen, missing);
+  return true;
+}
+
 int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
-  const std::string& listen = flags.listen;
   const std::string& data_dir = flags.queue.data_dir;
   const std::string& port_file = flags.port_file;
   const int workers = flags.queue.workers;
-  // Block the stop signals in every thread; the main thread waits for them with sigwait below.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  if (!CheckExposure(flags)) return 2;
+  bool creds_ok = false;
+  std::shared_ptr<grpc::ServerCredentials> creds = ServerCredentials(flags, &creds_ok);
+  if (!creds_ok) return 2;
+  auto auth = dem::Authenticator::Open(flags.tokens);
+  if (!auth.ok()) {
+    spdlog::critical("{}", auth.status().message());
+    return 2;
+  }
+  // Block the stop signals and SIGHUP in every thread; the main thread waits for them below.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   dem::JobQueueOptions options = flags.queue;
   options.checkpoint_interval_s = checkpoint_interval_s;
   options.share_settled_beds = !flags.no_bed_sharing;
   // Each job's default share of the cores, so that N workers never oversubscribe them.
   options.limits.hardware_threads = std::max(1, dem::HardwareThreads() / workers);
+  const double physical = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * sysconf(_SC_PAGESIZE);
+  options.max_job_memory_bytes = 0.8 * physical / workers;
+  if (!flags.max_job_memory.empty()) {
+    auto bytes = dem::ParseByteSize(flags.max_job_memory);
+    if (!bytes.ok()) {
+      spdlog::critical("--max-job-memory: {}", bytes.status().message());
+      return 2;
+    }
+    options.max_job_memory_bytes = *bytes;
+  }
   auto queue = dem::JobQueue::Open(options);
   if (!queue.ok()) {
     spdlog::critical("{}", queue.status().message());
     return 1;
   }
   dem::DemServiceHandler handler(queue->get());
-  dem::GrpcDemService service(&handler);
+  dem::GrpcDemService service(&handler, auth->get());
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  const std::string listen = ResolvePortZero(flags.listen);
+  builder.AddListeningPort(listen, creds, &port);
   builder.RegisterService(&service);
+  builder.SetMaxReceiveMessageSize(dem::kMaxRequestBytes);
   builder.SetMaxSendMessageSize(16 << 20);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
@@ -74,7 +194,12 @@ int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
     return 1;
   }
   const std::string host = listen.substr(0, listen.rfind(':'));
-  spdlog::info("demd listening on {}:{} (data dir {}, {} workers)", host, port, data_dir, workers);
+  spdlog::info(
+      "demd listening on {}:{} ({}, {}; data dir {}, {} workers, at most {:.3g} GiB "
+      "per job)",
+      host, port, flags.tls_cert.empty() ? "plaintext" : "TLS",
+      (*auth)->open() ? "no tokens: one local user" : "tokens", data_dir, workers,
+      options.max_job_memory_bytes / double(1 << 30));
   if (!port_file.empty()) {
     std::ofstream(port_file + ".tmp") << port << "\n";
     std::rename((port_file + ".tmp").c_str(), port_file.c_str());
@@ -82,7 +207,10 @@ int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
   (*queue)->Start();
 
   int sig = 0;
-  sigwait(&stop_signals, &sig);
+  while (sigwait(&signals, &sig) == 0 && sig == SIGHUP) {
+    if (dem::Status s = (*auth)->Reload(); !s.ok())
+      spdlog::error("SIGHUP: tokens not reloaded, the old ones stay in force: {}", s.message());
+  }
   spdlog::info("signal {}: draining (running jobs are checkpointed, new ones refused)", sig);
   // Health first, so that load balancers and scripts stop sending; then the queue refuses
   // submissions (UNAVAILABLE), checkpoints each running job at its current step and stops.
@@ -115,6 +243,44 @@ void AddServeCommand(CLI::App* serve, ServeFlags& f) {
                    "Largest rough-wall particle count accepted")
       ->capture_default_str();
   serve->add_option("--port-file", f.port_file, "Write the bound port to this file once listening");
+  serve->add_option("--tls-cert", f.tls_cert, "PEM certificate chain of the server (TLS)");
+  serve->add_option("--tls-key", f.tls_key, "PEM private key of the server (TLS)");
+  serve->add_option("--tls-client-ca", f.tls_client_ca,
+                    "PEM CA: clients must present a certificate it signed (mutual TLS)");
+  serve->add_option("--tokens", f.tokens,
+                    "Token file, one `TOKEN USER ROLE` per line (ROLE user|admin), mode 600; "
+                    "reloaded on SIGHUP");
+  serve->add_flag("--insecure", f.insecure,
+                  "Allow an address other than loopback without TLS and tokens");
+  dem::QuotaOptions& q = f.queue.quotas;
+  serve->add_option("--max-queued-per-user", q.max_queued_per_user, "0 = no limit")
+      ->capture_default_str();
+  serve->add_option("--max-running-per-user", q.max_running_per_user, "0 = up to --workers")
+      ->capture_default_str();
+  serve
+      ->add_option("--max-job-particle-steps", q.max_job_particle_steps,
+                   "Bed particles x estimated steps of one job; 0 = no limit")
+      ->capture_default_str();
+  serve
+      ->add_option("--max-user-particle-steps-per-day", q.max_user_particle_steps_per_day,
+                   "Of one user's jobs submitted in the last 24 h; 0 = no limit")
+      ->capture_default_str();
+  serve->add_option("--max-job-memory", f.max_job_memory,
+                    "Largest memory estimate of a job, e.g. 8GiB (default 80% of the physical "
+                    "memory / workers)");
+  serve
+      ->add_option("--worker-nice", f.queue.worker_nice,
+                   "Nice value of the simulation threads, above the service threads' (0 = same)")
+      ->check(CLI::Range(0, 19))
+      ->capture_default_str();
+  serve
+      ->add_option("--max-crashes", f.queue.max_crashes,
+                   "A job during which demd died this many times is FAILED, not rerun")
+      ->capture_default_str();
+  serve
+      ->add_option("--retain-days", f.queue.retain_days,
+                   "Delete ended jobs (record, result) this many days after they end; 0 = keep")
+      ->capture_default_str();
   serve->add_flag("--no-bed-sharing", f.no_bed_sharing,
                   "Do not share settled beds between jobs (DATA_DIR/beds/; on by default)");
   serve

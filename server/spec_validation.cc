@@ -55,6 +55,18 @@ class Validator {
   Status status_;
 };
 
+// Byte offset of the first C0, DEL or C1 (U+0080..U+009F) character, or -1.
+int FirstControlCharacter(const std::string& s) {
+  for (size_t i = 0; i < s.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c == 0x7f) return static_cast<int>(i);
+    if (c == 0xc2 && i + 1 < s.size() && static_cast<unsigned char>(s[i + 1]) >= 0x80 &&
+        static_cast<unsigned char>(s[i + 1]) <= 0x9f)
+      return static_cast<int>(i);
+  }
+  return -1;
+}
+
 // The SPEC's default planes and seeds are for R = 0.07 m; other tumblers get them scaled.
 constexpr double kPaperRadius = 0.07;
 constexpr int kMaxSeeds = 64;
@@ -173,7 +185,7 @@ void SceneFields(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   c.warmup_revolutions = Optional(v, "warmup_revolutions", spec.has_warmup_revolutions(),
                                   spec.warmup_revolutions(), 1.0, {0.0, 1000.0});
   c.sample_revolutions = Optional(v, "sample_revolutions", spec.has_sample_revolutions(),
-                                  spec.sample_revolutions(), 1.0, {0.0, 1000.0, true, false});
+                                  spec.sample_revolutions(), 1.0, {0.01, 1000.0});
   c.seed = spec.has_seed() ? spec.seed() : 1;
 }
 
@@ -199,8 +211,9 @@ void NumericsAndMaterial(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   // The lower end of dt_fraction is a stability limit, checked with its explanation later.
   c.dt_fraction = Optional(v, "dt_fraction", spec.has_dt_fraction(), spec.dt_fraction(),
                            numerics.dt_fraction, {1.0, 1000.0});
-  c.restitution = Optional(v, "restitution", spec.has_restitution(), spec.restitution(), 0.87,
-                           {0.0, 1.0, true});
+  // Below 0.05, k_n (which grows with ln^2 e at a given tc) outruns every preset's time step.
+  c.restitution =
+      Optional(v, "restitution", spec.has_restitution(), spec.restitution(), 0.87, {0.05, 1.0});
   c.friction = Optional(v, "friction", spec.has_friction(), spec.friction(), 0.7, {0.0, 2.0});
   c.wall_friction = Optional(v, "wall_friction", spec.has_wall_friction(), spec.wall_friction(),
                              c.friction, {0.0, 2.0});
@@ -286,6 +299,9 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   if (spec.name().size() > 200)
     v.Fail("name is " + std::to_string(spec.name().size()) +
            " characters long; at most 200 are allowed");
+  if (const int at = FirstControlCharacter(spec.name()); at >= 0)
+    v.Fail("name has a control character at byte " + std::to_string(at) +
+           " (terminal escapes are refused); allowed: printable UTF-8");
   if (!v.status().ok()) return v.status();
   if (Status s = CheckDerived(c, limits); !s.ok()) return s;
   return c;

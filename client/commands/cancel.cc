@@ -1,4 +1,4 @@
-// demctl cancel ID.
+// demctl cancel ID, demctl delete ID.
 #include "client/commands.h"
 
 #include "client/commands/command_util.h"
@@ -12,7 +12,7 @@ using dem::v1::Job;
 
 int RunCancel(Context& ctx, const std::string& id) {
   grpc::ClientContext call;
-  SetDeadline(ctx, call);
+  PrepareCall(ctx, call);
   dem::v1::CancelJobRequest request;
   request.set_id(id);
   Job job;
@@ -21,6 +21,19 @@ int RunCancel(Context& ctx, const std::string& id) {
   // A running job stops within a few hundred steps, so the answer may still say running.
   ctx.out << job.id() << " "
           << (job.state() == dem::v1::JOB_STATE_CANCELLED ? "cancelled" : "cancelling") << "\n";
+  ctx.out.flush();
+  return kExitOk;
+}
+
+int RunDelete(Context& ctx, const std::string& id) {
+  grpc::ClientContext call;
+  PrepareCall(ctx, call);
+  dem::v1::DeleteJobRequest request;
+  request.set_id(id);
+  dem::v1::DeleteJobResponse response;
+  const grpc::Status status = ctx.stub.DeleteJob(&call, request, &response);
+  if (!status.ok()) return FailStatus(ctx, "delete " + id, status);
+  ctx.out << id << " deleted (" << response.freed_bytes() << " bytes freed)\n";
   ctx.out.flush();
   return kExitOk;
 }

@@ -14,11 +14,30 @@ namespace dem::client {
 using dem::v1::Job;
 using dem::v1::JobState;
 
-void SetDeadline(const Context& ctx, grpc::ClientContext& call) {
+namespace {
+
+void AddToken(const Context& ctx, grpc::ClientContext& call) {
+  if (!ctx.token.empty()) call.AddMetadata("authorization", "Bearer " + ctx.token);
+}
+
+}  // namespace
+
+void PrepareCall(const Context& ctx, grpc::ClientContext& call) {
+  AddToken(ctx, call);
   if (ctx.timeout_s > 0) {
     call.set_deadline(std::chrono::system_clock::now() +
                       std::chrono::microseconds(static_cast<long long>(ctx.timeout_s * 1e6)));
   }
+}
+
+void PrepareStream(const Context& ctx, grpc::ClientContext& call) {
+  AddToken(ctx, call);
+  call.set_deadline(std::chrono::system_clock::now() +
+                    std::chrono::microseconds(static_cast<long long>(ctx.stream_renewal_s * 1e6)));
+}
+
+bool IsRenewal(const grpc::Status& status) {
+  return status.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
 }
 
 int Fail(Context& ctx, std::string_view message, int code) {
@@ -63,11 +82,12 @@ grpc::Status GetJob(Context& ctx, const std::string& id, Job* job, bool wait_for
   grpc::ClientContext call;
   if (wait_for_server) {
     call.set_wait_for_ready(true);
+    AddToken(ctx, call);
     call.set_deadline(
         std::chrono::system_clock::now() +
         std::chrono::milliseconds(static_cast<long long>(ctx.reconnect_window_s * 1e3)));
   } else {
-    SetDeadline(ctx, call);
+    PrepareCall(ctx, call);
   }
   dem::v1::GetJobRequest request;
   request.set_id(id);
@@ -114,8 +134,11 @@ std::string ExitCodeHelp() {
          "     cancel of an ended one\n"
          "  7  local I/O error writing the fetch output; plot could not run its script or draw\n"
          "  8  any other server error (INTERNAL, UNIMPLEMENTED, ...)\n"
+         "  9  not authenticated (UNAUTHENTICATED: no or unknown --token) or not allowed\n"
          "Errors are printed on stderr as 'demctl: <message>'.\n"
-         "The server address is --server, else $DEMCTL_SERVER, else 127.0.0.1:50051.";
+         "The server address is --server, else $DEMCTL_SERVER, else 127.0.0.1:50051; the token\n"
+         "--token, else $DEMCTL_TOKEN, else the first line of --token-file / $DEMCTL_TOKEN_FILE;\n"
+         "TLS is on with --ca / $DEMCTL_CA (and --cert/--key for mutual TLS).";
 }
 
 int ExitCodeForStatus(const grpc::Status& status) {
@@ -128,6 +151,8 @@ int ExitCodeForStatus(const grpc::Status& status) {
     case grpc::StatusCode::OUT_OF_RANGE:
     case grpc::StatusCode::RESOURCE_EXHAUSTED: return kExitRejected;
     case grpc::StatusCode::FAILED_PRECONDITION: return kExitPrecondition;
+    case grpc::StatusCode::UNAUTHENTICATED:
+    case grpc::StatusCode::PERMISSION_DENIED: return kExitAuth;
     default: return kExitServerError;
   }
 }
@@ -153,6 +178,8 @@ std::string DescribeStatus(const grpc::Status& status, std::string_view server, 
     case grpc::StatusCode::FAILED_PRECONDITION: return with("failed precondition");
     case grpc::StatusCode::UNIMPLEMENTED: return with("not implemented by the server");
     case grpc::StatusCode::CANCELLED: return with("call cancelled");
+    case grpc::StatusCode::UNAUTHENTICATED: return with("not authenticated");
+    case grpc::StatusCode::PERMISSION_DENIED: return with("permission denied");
     default: {
       std::ostringstream s;
       s << "server error " << static_cast<int>(status.error_code());

@@ -13,8 +13,13 @@
 
 namespace dem::client {
 
-// Sets the unary deadline of ctx on a call (none when ctx.timeout_s <= 0).
-void SetDeadline(const Context& ctx, grpc::ClientContext& call);
+// The token and the unary deadline of ctx on a call (no deadline when ctx.timeout_s <= 0).
+void PrepareCall(const Context& ctx, grpc::ClientContext& call);
+// The token and a stream's deadline: ctx.stream_renewal_s from now. Watch and fetch then reopen
+// the stream where it stopped, so no call ever waits without a deadline.
+void PrepareStream(const Context& ctx, grpc::ClientContext& call);
+// DEADLINE_EXCEEDED on a stream: its renewal is due, not a failure.
+bool IsRenewal(const grpc::Status& status);
 // Prints "demctl: <message>" on ctx.err and returns `code`.
 int Fail(Context& ctx, std::string_view message, int code);
 // Fail with the described status and its exit code.

@@ -168,6 +168,7 @@ int RunFetch(Context& ctx, const FetchOptions& options) {
   int failures = 0;
   for (;;) {
     grpc::ClientContext call;
+    PrepareStream(ctx, call);
     dem::v1::FetchResultRequest request;
     request.set_id(options.id);
     request.set_offset(dl.written);  // resumes a broken download where it stopped
@@ -182,6 +183,7 @@ int RunFetch(Context& ctx, const FetchOptions& options) {
     const grpc::Status status = reader->Finish();
     if (status.ok()) break;
     if (got_data) failures = 0;
+    if (IsRenewal(status) && got_data) continue;  // the stream's deadline: resume at the offset
     if (!IsTransient(status) || !dl.total || failures >= ctx.max_reconnects)
       return FailStatus(ctx, action, status);
     ++failures;

@@ -13,7 +13,7 @@ using dem::v1::Job;
 
 int RunStatus(Context& ctx, const std::string& id, bool json) {
   grpc::ClientContext call;
-  SetDeadline(ctx, call);
+  PrepareCall(ctx, call);
   dem::v1::GetJobRequest request;
   request.set_id(id);
   Job job;

@@ -83,7 +83,8 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
   std::uint64_t next_seq = from_seq;
   int failures = 0;
   for (;;) {
-    grpc::ClientContext call;  // no deadline: a job may run for hours
+    grpc::ClientContext call;
+    PrepareStream(ctx, call);  // a job may run for hours: the stream is renewed
     dem::v1::WatchJobRequest request;
     request.set_id(id);
     request.set_from_seq(next_seq);
@@ -114,6 +115,10 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
     if (terminal) {
       printer.Finish();
       return ReportTerminal(ctx, id, *terminal, terminal_message);
+    }
+    if (IsRenewal(status)) {
+      failures = 0;
+      continue;  // the stream's deadline: reopen from next_seq at once
     }
     // Not transient (NOT_FOUND, INVALID_ARGUMENT, ...): report it. A clean end without a terminal
     // state (server going down, or our seq beyond what it holds after a restart) and a broken

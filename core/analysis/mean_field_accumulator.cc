@@ -74,24 +74,37 @@ FieldFrame MeanFieldAccumulator::Frame(double window_start_s, double window_end_
   fr.window_start_s = window_start_s;
   fr.window_end_s = window_end_s;
   fr.samples = snapshots_;
-  fr.slice_ny = n_;
-  fr.slice_nz = n_;
-  fr.slice_cell = h_;
-  const size_t cells = static_cast<size_t>(n_) * n_;
+  // Fine grids are merged in blocks of f x f cells, so that a frame stays far below gRPC's message
+  // limit whatever the grid (kMaxSliceCells per axis: under 200 kB).
+  const int f = (n_ + kMaxSliceCells - 1) / kMaxSliceCells;
+  const int nc = (n_ + f - 1) / f;
+  fr.slice_ny = nc;
+  fr.slice_nz = nc;
+  fr.slice_cell = h_ * f;
+  const size_t cells = static_cast<size_t>(nc) * nc;
+  std::vector<double> volume(cells, 0.0), mass(cells, 0.0), py(cells, 0.0), pz(cells, 0.0);
+  std::vector<int> fine(cells, 0);
+  for (int iy = 0; iy < n_; ++iy)
+    for (int iz = 0; iz < n_; ++iz) {
+      const size_t k = Index(half_, iy, iz);
+      const size_t s = static_cast<size_t>(iy / f) * nc + iz / f;
+      volume[s] += volume_[k];
+      mass[s] += mass_[k];
+      py[s] += momentum_[3 * k + 1];
+      pz[s] += momentum_[3 * k + 2];
+      ++fine[s];
+    }
   fr.slice_compacity.assign(cells, 0.0f);
   fr.slice_vy.assign(cells, 0.0f);
   fr.slice_vz.assign(cells, 0.0f);
   const double norm = snapshots_ > 0 ? 1.0 / (static_cast<double>(snapshots_) * h_ * h_ * h_) : 0.0;
-  for (int iy = 0; iy < n_; ++iy)
-    for (int iz = 0; iz < n_; ++iz) {
-      const size_t k = Index(half_, iy, iz);
-      const size_t s = static_cast<size_t>(iy) * n_ + iz;
-      fr.slice_compacity[s] = static_cast<float>(volume_[k] * norm);
-      if (mass_[k] > 0.0) {
-        fr.slice_vy[s] = static_cast<float>(momentum_[3 * k + 1] / mass_[k]);
-        fr.slice_vz[s] = static_cast<float>(momentum_[3 * k + 2] / mass_[k]);
-      }
+  for (size_t s = 0; s < cells; ++s) {
+    if (fine[s] > 0) fr.slice_compacity[s] = static_cast<float>(volume[s] * norm / fine[s]);
+    if (mass[s] > 0.0) {
+      fr.slice_vy[s] = static_cast<float>(py[s] / mass[s]);
+      fr.slice_vz[s] = static_cast<float>(pz[s] / mass[s]);
     }
+  }
   const BulkObservables b = ComputeBulkObservables(Result(window_start_s, window_end_s), radius_);
   fr.angle_of_repose_deg = b.angle.angle_deg;
   fr.flowing_layer_thickness_m = b.flowing_layer.centre_thickness_m;

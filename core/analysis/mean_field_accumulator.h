@@ -31,6 +31,8 @@ class MeanFieldAccumulator {
   // the final observables are (a frame at the window's end shows the final values). Builds the
   // whole field, O(cells): cheap next to the steps between frames.
   FieldFrame Frame(double window_start_s, double window_end_s) const;
+  // Cells per axis of a frame's slice at most (finer grids are merged in blocks).
+  static constexpr int kMaxSliceCells = 128;
 
   int n() const { return n_; }
   double cell() const { return h_; }

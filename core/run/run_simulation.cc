@@ -302,7 +302,9 @@ RunOutput JobRun::Finish() {
 
 StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer, Archive* resume) {
   if (Status s = CheckConfig(config); !s.ok()) return s;
-  StatusOr<Scene> scene = BuildScene(config, ChooseThreads(config));
+  StatusOr<Scene> scene = BuildScene(config, ChooseThreads(config), [observer] {
+    return observer != nullptr && (observer->StopRequested() || observer->DrainRequested());
+  });
   if (!scene.ok()) return scene.status();
   JobRun run(config, observer, std::move(*scene));
   if (Status s = run.CheckNumerics(); !s.ok()) return s;

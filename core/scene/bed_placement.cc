@@ -51,7 +51,8 @@ Status PlaceOnLattice(const SimConfig& c, double d_max, double margin, BedPlacem
 
 }  // namespace
 
-StatusOr<BedPlacement> PlaceBed(const SimConfig& c, int64_t count) {
+StatusOr<BedPlacement> PlaceBed(const SimConfig& c, int64_t count,
+                                const std::function<bool()>& stop) {
   if (count <= 0) return InvalidArgument("fill: the bed would have no particle");
   std::mt19937_64 rng(c.seed);
   BedPlacement out;
@@ -88,6 +89,7 @@ StatusOr<BedPlacement> PlaceBed(const SimConfig& c, int64_t count) {
   out.position.resize(n);
 
   for (size_t k = 0; k < n; ++k) {
+    if (stop && k % 4096 == 0 && stop()) return Cancelled("cancelled during the bed placement");
     const double rk = 0.5 * out.diameter[k];
     const double reach2 = (R - rk - margin) * (R - rk - margin);
     int tries = 0;

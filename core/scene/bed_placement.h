@@ -4,6 +4,8 @@
 // from where they settle under gravity.
 #pragma once
 
+#include <functional>
+
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -33,6 +35,8 @@ struct BedPlacement {
 // take about a second). If the cap cannot take them (fills above ~0.5), it grows up to the whole
 // sphere, and failing that the particles go on a face-centred cubic lattice from the bottom up.
 // Deterministic for a seed. Errors: InvalidArgument when even the lattice cannot hold N particles.
-StatusOr<BedPlacement> PlaceBed(const SimConfig& config, int64_t count);
+// `stop` is polled every few thousand particles (Cancelled when it turns true).
+StatusOr<BedPlacement> PlaceBed(const SimConfig& config, int64_t count,
+                                const std::function<bool()>& stop = {});
 
 }  // namespace dem

@@ -346,11 +346,13 @@ BandedPlan PlanBanded(double cap, double d, double alpha) {
   return plan;
 }
 
-std::vector<Vec3> BandedWall(double rc, double dw, uint64_t seed) {
+std::vector<Vec3> BandedWall(double rc, double dw, uint64_t seed,
+                             const std::function<bool()>& stop) {
   const double d = dw / rc * (1.0 + kBuildMargin);
   const double alpha = 2.0 * std::asin(0.5 * d);
   BandedPlan best;
   for (int s = 0; s * kCapStep <= kCapMax + 1e-12; ++s) {
+    if (stop && stop()) break;
     BandedPlan plan = PlanBanded(s * kCapStep, d, alpha);
     if (plan.count() > best.count()) best = std::move(plan);
   }
@@ -373,7 +375,8 @@ std::vector<Vec3> BandedWall(double rc, double dw, uint64_t seed) {
 // ---- Relaxed Fibonacci wall (small walls)
 // --------------------------------------------------------
 
-std::vector<Vec3> RelaxedFibonacciWall(size_t n, double rc, double dw, uint64_t seed) {
+std::vector<Vec3> RelaxedFibonacciWall(size_t n, double rc, double dw, uint64_t seed,
+                                       const std::function<bool()>& stop) {
   // Golden-angle lattice on the unit sphere.
   std::vector<Vec3> p(n);
   const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
@@ -397,6 +400,7 @@ std::vector<Vec3> RelaxedFibonacciWall(size_t n, double rc, double dw, uint64_t 
   std::vector<Vec3> ref;
   bool rebuild = true;
   for (int sweep = 0; sweep < kRelaxMaxSweeps; ++sweep) {
+    if (stop && stop()) break;
     if (rebuild) {
       cells.Build(p, extent, list_radius);
       pairs.clear();
@@ -443,22 +447,24 @@ double HexagonalWallCount(double centre_radius, double dw) {
 }
 
 std::vector<Eigen::Vector3d> GenerateRoughWallCentres(double centre_radius, double dw,
-                                                      uint64_t seed) {
+                                                      uint64_t seed,
+                                                      const std::function<bool()>& stop) {
   if (!(dw > 0.0) || !std::isfinite(centre_radius) || !(centre_radius > dw)) {
     throw std::invalid_argument("GenerateRoughWallCentres: need 0 < dw < centre_radius");
   }
   const double rc = centre_radius;
   const double hex = HexagonalWallCount(rc, dw);
   if (!(hex < 2e9)) throw std::invalid_argument("GenerateRoughWallCentres: dw too small");
-  std::vector<Vec3> wall = BandedWall(rc, dw, seed);
+  std::vector<Vec3> wall = BandedWall(rc, dw, seed, stop);
+  if (stop && stop()) return wall;
   RemoveOverlaps(wall, rc, dw);
   if (hex <= kRelaxMaxHex) {
     // Relaxed walls at kRelaxGoal, then (only if that failed and the wall is still short, which
     // happens for dw / rc beyond the SPEC's range) at lower fractions down to 90%.
     for (double f = kRelaxGoal; f > 0.895; f -= 0.01) {
-      if (static_cast<double>(wall.size()) >= f * hex) break;
+      if (static_cast<double>(wall.size()) >= f * hex || (stop && stop())) break;
       std::vector<Vec3> relaxed =
-          RelaxedFibonacciWall(static_cast<size_t>(std::ceil(f * hex)), rc, dw, seed);
+          RelaxedFibonacciWall(static_cast<size_t>(std::ceil(f * hex)), rc, dw, seed, stop);
       RemoveOverlaps(relaxed, rc, dw);
       if (relaxed.size() > wall.size()) wall.swap(relaxed);
     }

@@ -3,6 +3,8 @@
 // them.
 #pragma once
 
+#include <functional>
+
 #include <cstdint>
 #include <vector>
 
@@ -15,8 +17,11 @@ namespace dem {
 // at R = 7 cm). Deterministic for a given seed (the seed turns the wall by a random rotation).
 // About a million centres (dw = 0.25 mm, R = 7 cm) take a few seconds on one thread.
 // Throws std::invalid_argument unless 0 < dw < centre_radius.
+// `stop` is polled between relaxation sweeps: when it turns true the generation ends early with an
+// unusable wall (the caller, seeing stop() true, discards it).
 std::vector<Eigen::Vector3d> GenerateRoughWallCentres(double centre_radius, double dw,
-                                                      uint64_t seed);
+                                                      uint64_t seed,
+                                                      const std::function<bool()>& stop = {});
 
 // Hexagonal count 4 pi rc^2 / ((sqrt 3 / 2) dw^2) of the SPEC.
 double HexagonalWallCount(double centre_radius, double dw);

@@ -21,10 +21,14 @@ Species SpeciesOf(const SimConfig& config) {
   return species;
 }
 
-StatusOr<Scene> BuildScene(const SimConfig& config, int threads) {
+StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
+                           const std::function<bool()>& stop) {
+  const auto stopped = [&] { return stop && stop(); };
+  const Status cancelled = Cancelled("cancelled during the set-up");
   Scene scene;
   scene.bed_particles = BedParticleCount(config);
-  StatusOr<BedPlacement> placement = PlaceBed(config, scene.bed_particles);
+  StatusOr<BedPlacement> placement = PlaceBed(config, scene.bed_particles, stop);
+  if (stopped()) return cancelled;
   if (!placement.ok()) return placement.status();
   scene.region_height = placement->region_height;
   scene.species = SpeciesOf(config);
@@ -48,10 +52,11 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads) {
     std::vector<Vec3> centres;
     try {
       centres = GenerateRoughWallCentres(config.tumbler_radius + 0.5 * dw, dw,
-                                         config.seed ^ 0x9E3779B97F4A7C15ull);
+                                         config.seed ^ 0x9E3779B97F4A7C15ull, stop);
     } catch (const std::exception& e) {
       return InvalidArgument(std::string("roughness: ") + e.what());
     }
+    if (stopped()) return cancelled;
     auto wall = std::make_shared<RoughWall>(std::move(centres), dw,
                                             0.5 * scene.d_max + 0.5 * dw + scene.skin);
     world.SetRoughWall(wall, config.tumbler_radius);

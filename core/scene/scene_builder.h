@@ -3,6 +3,8 @@
 // wall of SPEC "Walls". The run protocol (core/run/) then settles and rotates it.
 #pragma once
 
+#include <functional>
+
 #include <cstdint>
 #include <memory>
 
@@ -31,6 +33,9 @@ Species SpeciesOf(const SimConfig& config);
 // `threads`: the World's thread count (the run protocol chooses it). Errors: InvalidArgument when
 // the bed cannot be placed or the rough wall not generated (only for configs that bypassed
 // validation).
-StatusOr<Scene> BuildScene(const SimConfig& config, int threads);
+// `stop` is polled during the set-up (placement, wall generation): a large tumbler's set-up takes
+// tens of seconds, and a cancelled job must not wait for it. Cancelled when it turned true.
+StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
+                           const std::function<bool()>& stop = {});
 
 }  // namespace dem

@@ -151,4 +151,17 @@ TEST(JobFormat, TableAlignsColumns) {
 }
 
 }  // namespace
+TEST(JobFormat, NamesCannotReachTheTerminal) {
+  EXPECT_EQ(Printable("plain caf\xc3\xa9"), "plain caf\xc3\xa9");
+  EXPECT_EQ(Printable("a\x1b[2Jb"), "a\\x1b[2Jb");
+  EXPECT_EQ(Printable("t\x07\x7f"), "t\\x07\\x7f");
+  EXPECT_EQ(Printable("c1 \xc2\x9b"), "c1 \\x9b");
+  dem::v1::Job job;
+  job.set_id("j-000001");
+  job.mutable_spec()->set_name("\x1b]0;owned\x07");
+  const std::string table = FormatJobTable({job});
+  EXPECT_EQ(table.find('\x1b'), std::string::npos) << table;
+  EXPECT_EQ(FormatJobSummary(job).find('\x1b'), std::string::npos);
+}
+
 }  // namespace dem::client

@@ -35,5 +35,35 @@ TEST(MeanFieldTest, MassWeightedVelocityCompacityAndValidity) {
   EXPECT_NEAR(f.origin[0], -c * h, 1e-15);
 }
 
+TEST(MeanFieldTest, AFrameOfAFineGridIsMergedToAtMost128CellsPerAxis) {
+  // 0.1 m / 0.7 mm: about 143 cells per axis, merged 2 x 2 into 72.
+  const double R = 0.05, h = 0.0007;
+  MeanFieldAccumulator acc(R, h);
+  ASSERT_GT(acc.n(), MeanFieldAccumulator::kMaxSliceCells);
+  Particles p;
+  p.Add(Vec3(0, 0.01, -0.02), Vec3(0, 2, -1), Vec3::Zero(), 0.0002, 1000.0);
+  acc.Accumulate(p);
+  const FieldFrame f = acc.Frame(0.0, 1.0);
+  const int m =
+      (acc.n() + MeanFieldAccumulator::kMaxSliceCells - 1) / MeanFieldAccumulator::kMaxSliceCells;
+  EXPECT_EQ(m, 2);
+  EXPECT_LE(f.slice_ny, MeanFieldAccumulator::kMaxSliceCells);
+  EXPECT_EQ(f.slice_ny, (acc.n() + m - 1) / m);
+  EXPECT_DOUBLE_EQ(f.slice_cell, m * h);
+  EXPECT_EQ(f.slice_compacity.size(), static_cast<size_t>(f.slice_ny) * f.slice_nz);
+  // Momentum and volume are conserved by the merge: one particle's velocity, its volume spread
+  // over the merged cell's m^2 fine cells.
+  double volume = 0.0;
+  int hit = -1;
+  for (size_t s = 0; s < f.slice_compacity.size(); ++s) {
+    volume += f.slice_compacity[s];
+    if (f.slice_compacity[s] > 0) hit = static_cast<int>(s);
+  }
+  ASSERT_GE(hit, 0);
+  EXPECT_NEAR(f.slice_vy[hit], 2.0, 1e-6);
+  EXPECT_NEAR(f.slice_vz[hit], -1.0, 1e-6);
+  EXPECT_NEAR(volume * m * m * h * h * h, kPi / 6.0 * std::pow(0.0002, 3), 1e-15);
+}
+
 }  // namespace
 }  // namespace dem

@@ -1,5 +1,6 @@
 // The handler without a network: what the gRPC adapter forwards, checked on plain messages.
 #include "server/dem_service.h"
+#include "server/grpc_service.h"
 
 #include <gtest/gtest.h>
 
@@ -8,6 +9,8 @@
 
 namespace dem {
 namespace {
+
+const Caller kMe{"alice", false};
 
 class HandlerTest : public ::testing::Test {
  protected:
@@ -26,7 +29,7 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   v1::SubmitJobRequest req;
   *req.mutable_spec() = testing::TinySpec();
   v1::SubmitJobResponse resp;
-  ASSERT_TRUE(handler_->SubmitJob(req, &resp).ok());
+  ASSERT_TRUE(handler_->SubmitJob(kMe, req, &resp).ok());
   const std::string id = resp.job().id();
 
   v1::FetchResultRequest early;
@@ -36,7 +39,7 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   w.set_id(id);
   ASSERT_TRUE(handler_
                   ->WatchJob(
-                      w,
+                      kMe, w,
                       [&](const v1::JobEvent& e) {
                         last = e;
                         return true;
@@ -51,7 +54,7 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   v1::FetchResultRequest f;
   f.set_id(id);
   ASSERT_TRUE(handler_
-                  ->FetchResult(f,
+                  ->FetchResult(kMe, f,
                                 [&](const v1::ResultChunk& c) {
                                   EXPECT_EQ(c.offset(), static_cast<int64_t>(bytes.size()));
                                   EXPECT_LE(c.data().size(), DemServiceHandler::kChunkBytes);
@@ -71,7 +74,7 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   f.set_offset(total - 10);
   std::string rest;
   ASSERT_TRUE(handler_
-                  ->FetchResult(f,
+                  ->FetchResult(kMe, f,
                                 [&](const v1::ResultChunk& c) {
                                   rest += c.data();
                                   return true;
@@ -79,7 +82,7 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
                   .ok());
   EXPECT_EQ(rest, bytes.substr(total - 10));
   f.set_offset(total + 1);
-  Status bad = handler_->FetchResult(f, [](const v1::ResultChunk&) { return true; });
+  Status bad = handler_->FetchResult(kMe, f, [](const v1::ResultChunk&) { return true; });
   EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(bad.message().find("offset"), std::string::npos);
 }
@@ -88,19 +91,19 @@ TEST_F(HandlerTest, ErrorsMapToGrpcCodes) {
   v1::Job job;
   v1::GetJobRequest g;
   g.set_id("j-missing");
-  Status s = handler_->GetJob(g, &job);
+  Status s = handler_->GetJob(kMe, g, &job);
   EXPECT_EQ(ToGrpcStatus(s).error_code(), grpc::StatusCode::NOT_FOUND);
   v1::SubmitJobRequest req;
   *req.mutable_spec() = testing::TinySpec();
   req.mutable_spec()->set_rpm(-3);
   v1::SubmitJobResponse resp;
-  grpc::Status gs = ToGrpcStatus(handler_->SubmitJob(req, &resp));
+  grpc::Status gs = ToGrpcStatus(handler_->SubmitJob(kMe, req, &resp));
   EXPECT_EQ(gs.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(gs.error_message().find("rpm"), std::string::npos);
   v1::ListJobsRequest l;
   l.set_limit(-1);
   v1::ListJobsResponse lr;
-  EXPECT_EQ(handler_->ListJobs(l, &lr).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(handler_->ListJobs(kMe, l, &lr).code(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -41,9 +42,13 @@ class DemdProcess {
         setrlimit(RLIMIT_FSIZE, &limit);
       }
       const std::string w = std::to_string(workers);
-      std::vector<const char*> argv = {DEMD_PATH,     "serve",           "--listen",  "127.0.0.1:0",
-                                       "--data-dir",  data_dir.c_str(),  "--workers", w.c_str(),
-                                       "--port-file", port_file_.c_str()};
+      std::vector<const char*> argv = {DEMD_PATH,   "serve",   "--data-dir",  data_dir.c_str(),
+                                       "--workers", w.c_str(), "--port-file", port_file_.c_str()};
+      // Loopback on a free port unless the test listens elsewhere.
+      if (std::find(extra_args.begin(), extra_args.end(), "--listen") == extra_args.end()) {
+        argv.push_back("--listen");
+        argv.push_back("127.0.0.1:0");
+      }
       for (const std::string& a : extra_args) argv.push_back(a.c_str());
       argv.push_back(nullptr);
       execv(DEMD_PATH, const_cast<char* const*>(argv.data()));
@@ -60,6 +65,7 @@ class DemdProcess {
   int Stop() { return Signal(SIGTERM); }
   // kill -9 and wait: nothing of demd runs after this.
   int Kill() { return Signal(SIGKILL); }
+  // Loopback: also how a test reaches a demd that listens on every address.
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   int port() const { return port_; }
   pid_t pid() const { return pid_; }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "server/dem_service.h"
+#include "server/grpc_service.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -17,7 +18,8 @@ class GrpcAdapterTest : public ::testing::Test {
     queue_ = testing::OpenQueue(dir_);
     ASSERT_NE(queue_, nullptr);
     handler_ = std::make_unique<DemServiceHandler>(queue_.get());
-    service_ = std::make_unique<GrpcDemService>(handler_.get());
+    auth_ = std::move(*Authenticator::Open(""));
+    service_ = std::make_unique<GrpcDemService>(handler_.get(), auth_.get());
     grpc::ServerBuilder builder;
     int port = 0;
     builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -42,6 +44,7 @@ class GrpcAdapterTest : public ::testing::Test {
   testing::TempDir dir_;
   std::unique_ptr<JobQueue> queue_;
   std::unique_ptr<DemServiceHandler> handler_;
+  std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<GrpcDemService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<v1::DemService::Stub> stub_;

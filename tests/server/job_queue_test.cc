@@ -209,8 +209,10 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
     queued_id = queued->id();
     ASSERT_TRUE(testing::WaitFor(
         [&] { return StateOf(*q, interrupted_id) == v1::JOB_STATE_RUNNING; }, seconds(30)));
-    q->Shutdown();  // as on SIGTERM: the running job is interrupted
-    EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_RUNNING);
+    q->Shutdown();  // as on SIGTERM: the running job is interrupted and requeued, not crashed
+    EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_QUEUED);
+    EXPECT_NE(q->Get(interrupted_id)->message().find("requeued by a server shutdown"),
+              std::string::npos);
     last_seq = q->Get(interrupted_id)->last_event_seq();
     EXPECT_GE(last_seq, 2u);
   }
@@ -240,6 +242,7 @@ TEST(JobQueue, RestartKeepsFinishedAndRerunsInterrupted) {
                                seconds(180)));
   EXPECT_EQ(StateOf(*q, interrupted_id), v1::JOB_STATE_SUCCEEDED);
   EXPECT_EQ(q->Get(interrupted_id)->attempts(), 2);
+  EXPECT_EQ(q->Get(interrupted_id)->crashes(), 0);  // a clean shutdown is not a crash
 }
 
 }  // namespace
