@@ -7,7 +7,8 @@ Starts `demd serve` (2 workers, tokens for 20 users, a scratch data dir), submit
 bench-4mm jobs that run throughout, then for --duration seconds runs at once:
   * submitters: threads that each submit small jobs in a loop, with a request_id, as one of the
     20 users (quota refusals, RESOURCE_EXHAUSTED, are expected and counted apart);
-  * watchers: threads that each hold a WatchJob stream open on a running or queued job and read it;
+  * watchers: threads that each hold a WatchJob stream open on a running job, or replay finished
+    ones again and again;
   * pollers: threads that time GetJob and ListJobs (the latencies reported), in a process of their
     own so that the submitters' Python threads (one interpreter lock) do not inflate them.
 Then checks that every accepted submission is listed, and prints the figures: calls and errors
@@ -153,6 +154,16 @@ def main():
         s.outputs.frame_interval = 0.25
         return s
 
+    # Finished jobs with frames, for watchers that replay them; then two that run throughout.
+    tiny = lambda i: dem_pb2.JobSpec(  # noqa: E731
+        fill=0.05, rpm=60, d=0.008, settle_time=0.05, warmup_revolutions=0,
+        sample_revolutions=0.3, threads=1, seed=1000 + i, name="done-%d" % i)
+    done_jobs = [stub.SubmitJob(dem_pb2.SubmitJobRequest(spec=tiny(i)), metadata=md(admin),
+                                timeout=10).job.id for i in range(4)]
+    for job in done_jobs:
+        while stub.GetJob(dem_pb2.GetJobRequest(id=job), metadata=md(admin),
+                          timeout=10).state != dem_pb2.JOB_STATE_SUCCEEDED:
+            time.sleep(0.2)
     long_jobs = [stub.SubmitJob(dem_pb2.SubmitJobRequest(spec=bench_spec("load-%d" % i)),
                                 metadata=md(admin), timeout=10).job.id for i in range(2)]
     time.sleep(2)
@@ -189,7 +200,8 @@ def main():
                     time.sleep(0.5)
 
     def watcher(i):
-        job = long_jobs[i % 2]
+        # Even: follow a running job. Odd: replay finished jobs again and again.
+        job = long_jobs[i % 2] if i % 2 == 0 else done_jobs[(i // 2) % len(done_jobs)]
         while not stop.is_set():
             try:
                 for ev in stub.WatchJob(dem_pb2.WatchJobRequest(id=job), metadata=md(admin),

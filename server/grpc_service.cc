@@ -46,23 +46,26 @@ class WatchReactor final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
         state_(std::make_shared<State>()) {
     state_->reactor = this;
     ++g_open_watches;
-    std::lock_guard<std::mutex> lock(state_->mu);
+    const std::shared_ptr<State> state = state_;
+    std::lock_guard<std::recursive_mutex> lock(state->mu);
     NextLocked();
   }
   void OnWriteDone(bool ok) override {
-    std::lock_guard<std::mutex> lock(state_->mu);
+    const std::shared_ptr<State> state = state_;  // outlives `this` if OnDone runs inline
+    std::lock_guard<std::recursive_mutex> lock(state->mu);
     writing_ = false;
     if (!ok) return FinishLocked(grpc::Status(grpc::StatusCode::CANCELLED, "client gone"));
     NextLocked();
   }
   void OnCancel() override {
-    std::lock_guard<std::mutex> lock(state_->mu);
-    if (!writing_) FinishLocked(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled"));
+    const std::shared_ptr<State> state = state_;
+    std::lock_guard<std::recursive_mutex> lock(state->mu);
     cancelled_ = true;
+    if (!writing_) FinishLocked(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled"));
   }
   void OnDone() override {
     {
-      std::lock_guard<std::mutex> lock(state_->mu);
+      std::lock_guard<std::recursive_mutex> lock(state_->mu);
       state_->reactor = nullptr;  // a wake-up still queued finds no reactor
     }
     if (handle_ != 0) log_->Unsubscribe(handle_);
@@ -71,8 +74,10 @@ class WatchReactor final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
   }
 
  private:
+  // Recursive: should gRPC ever run OnWriteDone inline inside StartWrite (or OnDone inside
+  // Finish), the callback finds the lock its own thread already holds.
   struct State {
-    std::mutex mu;
+    std::recursive_mutex mu;
     WatchReactor* reactor = nullptr;
   };
 
@@ -100,7 +105,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
       if (ended) return FinishLocked(grpc::Status::OK);
       std::shared_ptr<State> state = state_;
       handle_ = log_->Subscribe(next_, [state] {
-        std::lock_guard<std::mutex> lock(state->mu);
+        std::lock_guard<std::recursive_mutex> lock(state->mu);
         if (state->reactor != nullptr) state->reactor->NextLocked();
       });
       if (handle_ != 0) return;  // woken later

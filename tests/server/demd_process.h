@@ -18,6 +18,11 @@
 #include <string>
 #include <vector>
 
+#include <future>
+
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -114,6 +119,27 @@ inline std::string Trim(std::string s) {
 // Runs demctl with `args` against `server`.
 inline CommandResult Demctl(const std::string& server, const std::string& args) {
   return RunCommand(std::string(DEMCTL_PATH) + " --server " + server + " " + args);
+}
+
+// grpc.health.v1.Health/Check for the whole server, by hand (no generated health stubs here): the
+// request is empty, the answer field 1 is the status. 1 SERVING, 2 NOT_SERVING, -1 no answer.
+inline int HealthStatus(const std::string& address) {
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::Slice empty(std::string{});  // HealthCheckRequest{service: ""} is zero bytes
+  grpc::ByteBuffer request(&empty, 1), response;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                 [&](grpc::Status s) { done.set_value(s); });
+  if (!done.get_future().get().ok()) return -1;
+  std::vector<grpc::Slice> slices;
+  if (!response.Dump(&slices).ok()) return -1;
+  std::string bytes;
+  for (const grpc::Slice& s : slices)
+    bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  return bytes.size() == 2 && bytes[0] == 0x08 ? bytes[1] : (bytes.empty() ? 0 : -1);
 }
 
 }  // namespace dem

@@ -62,6 +62,7 @@ TEST(SecurityTest, TokensGiveEachUserOnlyTheirOwnJobs) {
   const std::string bob = std::string("--token ") + kBob;
 
   EXPECT_EQ(Demctl(s, "list").exit_code, 9) << "no token: UNAUTHENTICATED";
+  EXPECT_EQ(HealthStatus(s), 1) << "health needs no token";
   EXPECT_EQ(Demctl(s, "--token wrong-token-000000000 list").exit_code, 9);
   const std::string id = Submit(s, alice);
   ASSERT_EQ(id.rfind("j-", 0), 0u) << id;
