@@ -4,3 +4,9 @@ add_executable(dem_wallgen_bench wallgen_bench.cc)
 target_link_libraries(dem_wallgen_bench PRIVATE dem_scene)
 add_executable(dem_step_bench step_bench.cc)
 target_link_libraries(dem_step_bench PRIVATE dem_scene)
+# The job memory estimate against a run's peak resident set (bench/memory_estimate.sh); it builds
+# the SimConfig as demd does, so it needs the server library.
+if(TARGET dem_server)
+  add_executable(dem_memory_bench memory_bench.cc)
+  target_link_libraries(dem_memory_bench PRIVATE dem_server)
+endif()

@@ -16,6 +16,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/sha256.h"
+#include "core/run/memory_estimate.h"
 #include "core/run/run_simulation.h"
 #include "server/failpoint.h"
 #include "server/job_checkpointer.h"
@@ -56,8 +57,6 @@ int64_t EstimatedSteps(const SimConfig& c) {
   const double t = c.settle_time + (c.warmup_revolutions + c.sample_revolutions) * period;
   return static_cast<int64_t>(std::ceil(t / c.dt()));
 }
-
-int64_t EstimatedJobBytes(const SimConfig& c) { return 0; }  // TODO(merge mem): EstimateJobMemory
 
 }  // namespace
 
@@ -401,7 +400,11 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller
   job.set_particle_count(BedParticleCount(*config));
   job.set_wall_particle_count(EstimatedWallParticleCount(*config));
   job.set_estimated_particle_steps(job.particle_count() * EstimatedSteps(*config));
-  job.set_memory_estimate_bytes(EstimatedJobBytes(*config));
+  MemoryEstimateOptions memory;
+  memory.kept_frames = static_cast<int64_t>(options_.events.max_frames);
+  const JobMemoryEstimate estimate =
+      EstimateJobMemory(*config, job.particle_count(), job.wall_particle_count(), memory);
+  job.set_memory_estimate_bytes(estimate.total_bytes());
   job.set_spec_sha256(Sha256::Hex(EffectiveSpecJson(spec, *config)));
   std::lock_guard<std::mutex> lock(mu_);
   if (shutting_down_) return Status(StatusCode::kUnavailable, "server is shutting down");
@@ -412,7 +415,7 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller
         return earlier;  // a retry: the job it created, whatever its spec
     }
   }
-  if (Status q = CheckQuotas(job, caller); !q.ok()) return q;
+  if (Status q = CheckQuotas(job, caller, estimate.Describe()); !q.ok()) return q;
   v1::JobEvent ev;
   ev.set_state(v1::JOB_STATE_QUEUED);
   PushEvent(*entry, std::move(ev));  // before Insert, so the stored record counts this event
@@ -443,7 +446,8 @@ std::string GiB(double bytes) { return Sci(bytes / double(1 << 30)) + " GiB"; }
 
 }  // namespace
 
-Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller) const {
+Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller,
+                             const std::string& memory_breakdown) const {
   const QuotaOptions& q = options_.quotas;
   const double steps = static_cast<double>(job.estimated_particle_steps());
   if (q.max_job_particle_steps > 0 && steps > q.max_job_particle_steps) {
@@ -454,9 +458,9 @@ Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller) const {
   }
   const double bytes = static_cast<double>(job.memory_estimate_bytes());
   if (options_.max_job_memory_bytes > 0 && bytes > options_.max_job_memory_bytes) {
-    return ResourceExhausted("the job needs an estimated " + GiB(bytes) +
-                             " of memory, above the limit per job of " +
-                             GiB(options_.max_job_memory_bytes) + " (demd --max-job-memory)");
+    return ResourceExhausted(
+        "the job needs an estimated " + GiB(bytes) + " of memory, above the limit per job of " +
+        GiB(options_.max_job_memory_bytes) + " (demd --max-job-memory): " + memory_breakdown);
   }
   int queued = 0;
   double day = 0.0;

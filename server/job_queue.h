@@ -141,8 +141,10 @@ class JobQueue {
   std::shared_ptr<Entry> TakeRunnable();
   // The entry of `id` if `caller` may see it. Requires mu_.
   StatusOr<std::shared_ptr<Entry>> Find(const std::string& id, const Caller& caller) const;
-  // Quotas and the memory limit for a new job of `caller`. Requires mu_.
-  Status CheckQuotas(const v1::Job& job, const Caller& caller) const;
+  // Quotas and the memory limit for a new job of `caller` (`memory_breakdown` names the terms of
+  // its estimate in the refusal). Requires mu_.
+  Status CheckQuotas(const v1::Job& job, const Caller& caller,
+                     const std::string& memory_breakdown) const;
   // A job found RUNNING at start: the last server died during it. Counts the crash and requeues
   // it, or fails it at max_crashes.
   void RecoverCrashed(v1::Job& job);

@@ -35,15 +35,20 @@ BandChoice ChooseBandSnapshot(const std::vector<double>& times, double tag_time_
   return c;
 }
 
+double BandTracker::SnapshotInterval(int cells_per_axis, const BandOptions& options) {
+  const double cells = static_cast<double>(cells_per_axis) * cells_per_axis;
+  double interval = options.interval_s;
+  if (std::isfinite(options.horizon_s) && options.max_values > 0)
+    interval =
+        std::max(interval, options.horizon_s * cells / static_cast<double>(options.max_values));
+  return interval;
+}
+
 BandTracker::BandTracker(double tumbler_radius, double cell_edge, const BandOptions& options)
     : options_(options), h_(cell_edge) {
   half_ = GridHalfCells(tumbler_radius, cell_edge);
   n_ = 2 * half_ + 1;
-  const double cells = static_cast<double>(n_) * n_;
-  interval_s_ = options.interval_s;
-  if (std::isfinite(options.horizon_s) && options.max_values > 0)
-    interval_s_ =
-        std::max(interval_s_, options.horizon_s * cells / static_cast<double>(options.max_values));
+  interval_s_ = SnapshotInterval(n_, options);
   volume_.assign(static_cast<size_t>(n_) * n_, 0.0);
 }
 

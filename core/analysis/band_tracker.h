@@ -63,6 +63,10 @@ class BandTracker {
   // unfinished last interval counts as a snapshot. No sample seen: snapshots = 0, empty arrays.
   BandDeformation Result(double circulation_time_s) const;
 
+  // The snapshot interval on a grid of `cells_per_axis`^2 (x, z) cells: options.interval_s, or
+  // longer where the snapshots up to the horizon would hold more than options.max_values values.
+  static double SnapshotInterval(int cells_per_axis, const BandOptions& options);
+
   int64_t tagged_particles() const { return tagged_count_; }
   double interval_s() const { return interval_s_; }
   // Mean sample time of each snapshot so far, the unfinished interval last.

@@ -57,14 +57,6 @@ Status CheckConfig(const SimConfig& c) {
   return Status::Ok();
 }
 
-// All the threads given (default: every core), but no more than one per ~2,000 particles: below
-// that the per-step synchronisation costs more than the work it shares.
-int ChooseThreads(const SimConfig& config) {
-  const int requested = config.threads > 0 ? config.threads : omp_get_num_procs();
-  return static_cast<int>(
-      std::clamp<int64_t>(BedParticleCount(config) / kParticlesPerThread, 1, requested));
-}
-
 // Every particle falling the whole tumbler height plus moving at the wall speed: no state of the
 // scene comes near it, an unstable integration soon exceeds it.
 GuardLimits LimitsOf(const SimConfig& config, const Scene& scene) {
@@ -300,11 +292,19 @@ RunOutput JobRun::Finish() {
 
 }  // namespace
 
+// All the threads given (default: every core), but no more than one per ~2,000 particles: below
+// that the per-step synchronisation costs more than the work it shares.
+int JobThreads(const SimConfig& config, int64_t bed_particles) {
+  const int requested = config.threads > 0 ? config.threads : omp_get_num_procs();
+  return static_cast<int>(std::clamp<int64_t>(bed_particles / kParticlesPerThread, 1, requested));
+}
+
 StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer, Archive* resume) {
   if (Status s = CheckConfig(config); !s.ok()) return s;
-  StatusOr<Scene> scene = BuildScene(config, ChooseThreads(config), [observer] {
-    return observer != nullptr && (observer->StopRequested() || observer->DrainRequested());
-  });
+  StatusOr<Scene> scene =
+      BuildScene(config, JobThreads(config, BedParticleCount(config)), [observer] {
+        return observer != nullptr && (observer->StopRequested() || observer->DrainRequested());
+      });
   if (!scene.ok()) return scene.status();
   JobRun run(config, observer, std::move(*scene));
   if (Status s = run.CheckNumerics(); !s.ok()) return s;

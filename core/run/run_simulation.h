@@ -98,6 +98,10 @@ struct RunOutput {
   Observables observables;
 };
 
+// The World's thread count for a job of `bed_particles`: config.threads (0: every core), but no
+// more than one per ~2,000 particles.
+int JobThreads(const SimConfig& config, int64_t bed_particles);
+
 // Runs the whole job. Errors: kCancelled when the observer asked to stop; kAborted when a stability
 // guard fired (the message names the cause and the step); kInvalidArgument only for a config that
 // bypassed validation.

@@ -9,12 +9,13 @@
 namespace dem {
 namespace {
 
-constexpr int64_t kNearWallSnapshots = 64;  // for the particle slip estimate
 // Band snapshots are kept up to this many revolutions per requested circulation: a circulation (a
 // ride up with the bed, less than a turn, then a quick run down the surface) takes about half a
 // revolution (2.1 s at 15 rpm, period 4 s, in the paper), so this is ample and bounds the memory.
 constexpr double kBandRevolutionsPerCirculation = 2.0;
 constexpr double kBandInterval = 0.1;  // s of simulated time per band snapshot
+
+}  // namespace
 
 BandOptions BandOptionsOf(const SimConfig& config) {
   const OutputConfig& o = config.outputs;
@@ -28,8 +29,6 @@ BandOptions BandOptionsOf(const SimConfig& config) {
   bo.horizon_s = bo.circulations * kBandRevolutionsPerCirculation * period;
   return bo;
 }
-
-}  // namespace
 
 SamplingAnalyzers::SamplingAnalyzers(const SimConfig& config, int64_t sample_steps,
                                      double window_start)

@@ -16,6 +16,13 @@
 
 namespace dem {
 
+// Near-wall captures spread over the window, for the particle slip estimate.
+constexpr int64_t kNearWallSnapshots = 64;
+
+// The band tracker's options for a job: its tagging range, slab and circulations, and the snapshot
+// interval and horizon that bound its memory.
+BandOptions BandOptionsOf(const SimConfig& config);
+
 class SamplingAnalyzers {
  public:
   // `sample_steps`: the window's length in steps; `window_start`: its start, s.
