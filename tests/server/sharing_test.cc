@@ -214,18 +214,24 @@ TEST(SharingTest, PagesFollowTheNumericOrderOfIds) {
   EXPECT_EQ(q->List(req, kRoot)->jobs.size(), 2u);
 }
 
-TEST(SharingTest, ACancelledSetUpStopsAtOnce) {
-  // A rough wall of about 1.5 million particles: seconds of set-up. Timed here, on the same
-  // machine, so the test compares the cancellation with the set-up rather than with a clock.
+TEST(SharingTest, TheSetUpPollsCancellationAndStopsWhenAsked) {
+  // A rough wall of about 1.5 million particles: seconds of set-up. Its placement and wall
+  // generation poll `stop` many times (not once at the end), and stop at the poll that says so.
   v1::JobSpec spec = testing::TinySpec();
   spec.set_roughness(0.00025);
   spec.set_tumbler_diameter(0.16);
   auto config = SpecToConfig(spec, ServerLimits{});
   ASSERT_TRUE(config.ok()) << config.status().message();
-  auto t0 = std::chrono::steady_clock::now();
-  ASSERT_TRUE(BuildScene(*config, 1).ok());
-  const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  int polls = 0;
+  ASSERT_TRUE(BuildScene(*config, 1, [&] { return ++polls < 0; }).ok());
+  EXPECT_GE(polls, 20) << "polled throughout the set-up";
+  int asked = 0;
+  auto stopped = BuildScene(*config, 1, [&] { return ++asked >= polls / 2; });
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.status().code(), StatusCode::kCancelled);
+  EXPECT_LE(asked, polls / 2 + 3) << "returned at (or just after) the poll that asked";
 
+  // Through the queue: a cancel during the set-up ends the job CANCELLED.
   testing::TempDir dir;
   auto q = Open(dir);
   q->Start();
@@ -233,13 +239,9 @@ TEST(SharingTest, ACancelledSetUpStopsAtOnce) {
   ASSERT_TRUE(job.ok()) << job.status().message();
   ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, job->id()) == v1::JOB_STATE_RUNNING; },
                                seconds(30)));
-  t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(q->Cancel(job->id(), kAlice).ok());
   ASSERT_TRUE(testing::WaitFor([&] { return StateOf(*q, job->id()) == v1::JOB_STATE_CANCELLED; },
-                               seconds(60)));
-  const double waited =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(waited, 0.5 * setup) << "set-up " << setup << " s";
+                               seconds(120)));
 }
 
 TEST(EventLogTest, KeepsFewFramesAndFewEventsOnceEnded) {
