@@ -23,8 +23,8 @@ mkdir -p "$out"
 
 peak_kb() { sed -n 's/.*Maximum resident set size (kbytes): //p' "$1"; }
 
-echo "| scene | bed / wall particles | threads | estimate | peak RSS | baseline | peak - baseline | estimate / (peak - baseline) | demd run: peak - baseline (ratio) |"
-echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+echo "| scene | bed / wall particles | threads | estimate | baseline | peak RSS | peak - baseline | estimate / (peak - baseline) | demd run: baseline, peak, peak - baseline (ratio) | peak in |"
+echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 for spec in "${specs[@]}"; do
   name=$(basename "$spec" .json)
   if ! line=$("$bench" --spec "$spec" --run "$out/$name.bench.h5" \
@@ -51,13 +51,16 @@ r = json.loads(sys.argv[1])
 mb = lambda b: f"{b / 1e6:.1f} MB"
 growth = r["peak_minus_baseline_bytes"]
 cells = [sys.argv[2], f'{r["bed_particles"]:,} / {r["wall_particles"]:,}', str(r["threads"]),
-         mb(r["estimate_bytes"]), mb(r["peak_rss_bytes"]), mb(r["baseline_rss_bytes"]), mb(growth),
+         mb(r["estimate_bytes"]), mb(r["baseline_rss_bytes"]), mb(r["peak_rss_bytes"]), mb(growth),
          f'{r["estimate_bytes"] / growth:.2f}']
 if "demd_peak_rss_bytes" in r:
     g = r["demd_peak_rss_bytes"] - r["demd_baseline_rss_bytes"]
-    cells.append(f'{mb(g)} ({r["estimate_bytes"] / g:.2f})')
+    cells.append(f'{mb(r["demd_baseline_rss_bytes"])}, {mb(r["demd_peak_rss_bytes"])}, {mb(g)} '
+                 f'({r["estimate_bytes"] / g:.2f})')
 else:
     cells.append("-")
+stages = r["stage_peak_minus_baseline_bytes"]
+cells.append(max(stages, key=stages.get))  # the stage whose sampled resident set was largest
 print("| " + " | ".join(cells) + " |")
 EOF
 done

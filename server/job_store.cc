@@ -50,7 +50,11 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   }
   std::unique_ptr<JobStore> store(new JobStore(db));
   // WAL keeps readers and the single writer apart; NORMAL sync is durable across process crashes.
+  // The WAL is checkpointed every 8 pages and cut back to 32 kB, so that it stays small (progress
+  // rewrites a running job's record about once a second) and a file-size limit that a result
+  // reaches leaves the store writable.
   for (const char* sql : {"PRAGMA journal_mode=WAL;", "PRAGMA synchronous=NORMAL;",
+                          "PRAGMA wal_autocheckpoint=8;", "PRAGMA journal_size_limit=32768;",
                           "CREATE TABLE IF NOT EXISTS jobs ("
                           "  rowid INTEGER PRIMARY KEY AUTOINCREMENT,"
                           "  id TEXT UNIQUE,"

@@ -172,12 +172,11 @@ JobMemoryEstimate EstimateJobMemory(const SimConfig& c, int64_t bed_particles,
   const int64_t grid_bytes =
       (list_cells + 1) * kElem<decltype(CellGrid::cell_start)> +
       n * (kElem<decltype(CellGrid::order)> + kElem<decltype(CellGrid::cell_of)>);
+  const int64_t per_row = kElem<decltype(NeighborList::start_)> +
+                          kElem<decltype(NeighborList::reach_)> +
+                          kElem<decltype(NeighborList::work_)>;
   e.neighbor_bytes =
-      (n + 1) *
-          (kElem<decltype(NeighborList::start_)> + kElem<decltype(NeighborList::reach_)> +
-           kElem<decltype(NeighborList::work_)>)+n *
-          kVec3 +
-      p * kElem<decltype(NeighborList::j_)> + grid_bytes;
+      (n + 1) * per_row + n * kVec3 + p * kElem<decltype(NeighborList::j_)> + grid_bytes;
   const int64_t pair_history =
       friction ? kElem<decltype(NeighborList::zeta_)> + kElem<decltype(NeighborList::touching_)>
                : 0;

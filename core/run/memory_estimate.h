@@ -3,9 +3,10 @@
 // what RunSimulation and the result writer really allocate, term by term from the code (the
 // sizes of the real element types where they are visible), at the job's peak: the World and the
 // analyzers, held for the whole run, plus the largest of what comes and goes (a neighbour-list
-// rebuild, the result arrays at the end, the build of the scene). Upper-ish: the measured peak
-// resident set above the process's baseline stays within 30% below it (bench/RESULTS.md,
-// "Memory estimate against peak RSS"). The process's own baseline (code, libraries) is not in it.
+// rebuild, the result arrays at the end, the build of the scene) and the holes the allocator keeps.
+// Upper-ish: 1.05 to 1.24 times the peak resident set above the process's baseline, measured from
+// 7,698 to 492,688 bed particles (bench/RESULTS.md, "Memory estimate against peak RSS"). The
+// process's own baseline (code, libraries: 17 to 24 MB) is not in it.
 #pragma once
 
 #include <cstdint>
