@@ -25,6 +25,23 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   endif()
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Sanitizer builds (scripts/test-sanitizers, scripts/fuzz): DEM_SANITIZE is a -fsanitize= list,
+# e.g. "address,undefined" or "thread"; those scripts build RelWithDebInfo at -O1 without NDEBUG,
+# so that asserts run too. UB stops the test at once instead of printing and going on. GCC leaves
+# float-to-int overflow out of "undefined"; the engine's casts of positions need it checked.
+set(DEM_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), empty for none")
+if(DEM_SANITIZE)
+  set(dem_sanitize_flags -fsanitize=${DEM_SANITIZE} -fno-omit-frame-pointer)
+  if(DEM_SANITIZE MATCHES "undefined")
+    list(APPEND dem_sanitize_flags -fno-sanitize-recover=undefined)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      list(APPEND dem_sanitize_flags -fsanitize=float-cast-overflow
+           -fno-sanitize-recover=float-cast-overflow)
+    endif()
+  endif()
+  add_compile_options(${dem_sanitize_flags})
+  add_link_options(${dem_sanitize_flags})
+endif()
 
 find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED)
