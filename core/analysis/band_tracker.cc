@@ -75,9 +75,11 @@ void BandTracker::Observe(const Particles& p, double t_s) {
     if (id >= tag_.size() || !tag_[id]) continue;
     const Vec3& x = p.x[k];
     if (std::abs(x.y()) > w) continue;
-    const int ix = static_cast<int>(std::floor(x.x() * inv_h + 0.5)) + half_;
-    const int iz = static_cast<int>(std::floor(x.z() * inv_h + 0.5)) + half_;
-    if (ix < 0 || ix >= n_ || iz < 0 || iz >= n_) continue;
+    // Tested in double: a non-finite or far position never reaches the cast.
+    const double tx = std::floor(x.x() * inv_h + 0.5) + half_;
+    const double tz = std::floor(x.z() * inv_h + 0.5) + half_;
+    if (!(tx >= 0.0 && tx < n_ && tz >= 0.0 && tz < n_)) continue;
+    const int ix = static_cast<int>(tx), iz = static_cast<int>(tz);
     const double r = p.radius[k];
     volume_[static_cast<size_t>(iz) * n_ + ix] += 4.0 / 3.0 * kPi * r * r * r;
   }

@@ -25,8 +25,10 @@ void MeanFieldAccumulator::Accumulate(const Particles& p) {
     int c[3];
     bool inside = true;
     for (int a = 0; a < 3; ++a) {
-      c[a] = static_cast<int>(std::floor(p.x[i][a] * inv_h + 0.5)) + half_;
-      inside = inside && c[a] >= 0 && c[a] < n_;
+      // Tested in double: a non-finite or far position never reaches the cast.
+      const double t = std::floor(p.x[i][a] * inv_h + 0.5) + half_;
+      inside = inside && t >= 0.0 && t < n_;
+      c[a] = inside ? static_cast<int>(t) : 0;
     }
     if (!inside) continue;
     const size_t k = Index(c[0], c[1], c[2]);

@@ -166,15 +166,15 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
   }
   const uint32_t* start = list.start_.data();
   const uint32_t* cols = list.j_.data();
-  double* zeta = kRot ? list.zeta_.data()->data() : nullptr;
+  double* zeta = kRot ? Flat(list.zeta_) : nullptr;
   uint8_t* touching = kRot ? list.touching_.data() : nullptr;
-  const double* xs = p.x.data()->data();
+  const double* xs = Flat(p.x);
   const double* rad = p.radius.data();
-  const double* vs = p.v.data()->data();
-  const double* ws = p.w.data()->data();
+  const double* vs = Flat(p.v);
+  const double* ws = Flat(p.w);
   const double* mass = p.mass.data();
-  double* fs = p.f.data()->data();
-  double* ts = p.torque.data()->data();
+  double* fs = Flat(p.f);
+  double* ts = Flat(p.torque);
   double max_ratio = 0.0;
 
 #pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_ratio)
@@ -188,8 +188,8 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
       p.f[i].setZero();
       if (kRot) p.torque[i].setZero();
     }
-    double* bf = threads > 1 ? buf.f.data()->data() : nullptr;
-    double* bt = threads > 1 && kRot ? buf.torque.data()->data() : nullptr;
+    double* bf = threads > 1 ? Flat(buf.f) : nullptr;
+    double* bt = threads > 1 && kRot ? Flat(buf.torque) : nullptr;
     size_t hi = i1;
     // Pass 1 on rows [b0, b1) into `c`, and prefetches for passes 2 and 3.
     auto test_block = [&](size_t b0, size_t b1, Contacts& c) {

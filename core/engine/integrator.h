@@ -37,12 +37,12 @@ class VelocityVerlet {
     const double h = 0.5 * dt_, dt = dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     const size_t n = p.size();
-    double* __restrict x = p.x.data()->data();
-    double* __restrict v = p.v.data()->data();
-    double* __restrict w = p.w.data()->data();
-    const double* __restrict f = p.f.data()->data();
-    const double* __restrict t = p.torque.data()->data();
-    const double* __restrict xr = x_ref.data()->data();
+    double* __restrict x = Flat(p.x);
+    double* __restrict v = Flat(p.v);
+    double* __restrict w = Flat(p.w);
+    const double* __restrict f = Flat(p.f);
+    const double* __restrict t = Flat(p.torque);
+    const double* __restrict xr = Flat(x_ref);
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
     assert(work.size() == n + 1);  // World builds the list before the first step
@@ -84,10 +84,10 @@ class VelocityVerlet {
     const double h = 0.5 * dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     const int64_t b = static_cast<int64_t>(begin), n = static_cast<int64_t>(end);
-    double* __restrict v = p.v.data()->data();
-    double* __restrict w = p.w.data()->data();
-    const double* __restrict f = p.f.data()->data();
-    const double* __restrict t = p.torque.data()->data();
+    double* __restrict v = Flat(p.v);
+    double* __restrict w = Flat(p.w);
+    const double* __restrict f = Flat(p.f);
+    const double* __restrict t = Flat(p.torque);
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
 #pragma omp simd

@@ -8,13 +8,33 @@
 
 namespace dem {
 
+namespace {
+
+// A coordinate beyond this (m), or not finite, is a stray's: no scene comes within orders of
+// magnitude of it, so the particle has escaped or the run has blown up. Strays are left out of the
+// grid's box and cells, so that one of them can neither make the grid degenerate nor reach a
+// float-to-int cast; the stability guards then end the run, naming the particle.
+constexpr double kMaxCoordinate = 1e3;
+
+bool InRange(const Vec3& x) {
+  return std::abs(x[0]) <= kMaxCoordinate && std::abs(x[1]) <= kMaxCoordinate &&
+         std::abs(x[2]) <= kMaxCoordinate;  // false for NaN
+}
+
+}  // namespace
+
 void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
   const size_t n = x.size();
   Vec3 lo = Vec3::Constant(0.0), hi = Vec3::Constant(0.0);
-  if (n > 0) {
-    lo = x[0];
-    hi = x[0];
-    for (size_t i = 1; i < n; ++i) {
+  bool first = true;
+  strays_ = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!InRange(x[i])) {
+      ++strays_;
+    } else if (first) {
+      lo = hi = x[i];
+      first = false;
+    } else {
       lo = lo.cwiseMin(x[i]);
       hi = hi.cwiseMax(x[i]);
     }
@@ -23,8 +43,10 @@ void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
   for (int a = 0; a < 3; ++a) {
     lo_[a] = lo[a];
     // Cap the grid so that a stray particle cannot make it huge; the engine's escape guard stops
-    // such runs anyway, and clamped coordinates only cost extra distance tests.
-    n_[a] = std::clamp(static_cast<int>((hi[a] - lo[a]) * inv_edge_) + 1, 1, 1024);
+    // such runs anyway, and clamped coordinates only cost extra distance tests. Capped in double:
+    // the cast itself would be undefined beyond int.
+    const double extent = std::floor((hi[a] - lo[a]) * inv_edge_);
+    n_[a] = 1 + (extent > 0.0 ? static_cast<int>(std::min(extent, 1023.0)) : 0);
   }
   int axes[3] = {0, 1, 2};  // by extent, smallest first; ties keep x, y, z
   std::stable_sort(axes, axes + 3, [&](int a, int b) { return n_[a] < n_[b]; });
@@ -32,22 +54,29 @@ void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
   stride_[axes[1]] = static_cast<size_t>(n_[axes[0]]);
   stride_[axes[2]] = static_cast<size_t>(n_[axes[0]]) * n_[axes[1]];
   const size_t cells = static_cast<size_t>(n_[0]) * n_[1] * n_[2];
-  cell_start.assign(cells + 1, 0);
+  // One more bin past the grid holds the strays: they stay in `order` (a permutation of all
+  // particles) but in no cell a search visits.
+  stray_bin_ = static_cast<uint32_t>(cells);
+  cell_start.assign(cells + 2, 0);
   cell_of.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    const size_t c = CellIndex(CellCoord(x[i][0], 0), CellCoord(x[i][1], 1), CellCoord(x[i][2], 2));
+    const size_t c = InRange(x[i]) ? CellIndex(CellCoord(x[i][0], 0), CellCoord(x[i][1], 1),
+                                               CellCoord(x[i][2], 2))
+                                   : cells;
     cell_of[i] = static_cast<uint32_t>(c);
     ++cell_start[c + 1];
   }
-  for (size_t c = 0; c < cells; ++c) cell_start[c + 1] += cell_start[c];
+  for (size_t c = 0; c <= cells; ++c) cell_start[c + 1] += cell_start[c];
   order.resize(n);
   std::vector<uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
   for (size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = static_cast<uint32_t>(i);
 }
 
 int CellGrid::CellCoord(double value, int axis) const {
-  const int c = static_cast<int>(std::floor((value - lo_[axis]) * inv_edge_));
-  return std::clamp(c, 0, n_[axis] - 1);
+  // Clamped in double, then cast: defined for any value (NaN goes to cell 0).
+  const double t = std::floor((value - lo_[axis]) * inv_edge_);
+  if (!(t > 0.0)) return 0;
+  return t < n_[axis] - 1 ? static_cast<int>(t) : n_[axis] - 1;
 }
 
 void NeighborList::AddRowWork(const std::vector<uint32_t>& extra) {
@@ -129,6 +158,7 @@ void NeighborList::FindRows(const Particles& p, int threads, std::vector<uint32_
     mine.clear();
     mine.reserve((i1 - i0) * 8);
     for (size_t i = i0; i < i1; ++i) {
+      if (g.IsStray(i)) continue;  // no partners: the guards end the run
       const Vec3 xi = p.x[i];
       const double ri = p.radius[i] + skin_;
       const int cx = g.CellCoord(xi[0], 0), cy = g.CellCoord(xi[1], 1), cz = g.CellCoord(xi[2], 2);

@@ -14,10 +14,14 @@
 namespace dem {
 
 // Uniform grid over the particles' bounding box; after Bin(), cell c holds the particles
-// order[cell_start[c]] .. order[cell_start[c+1]-1], in increasing index.
+// order[cell_start[c]] .. order[cell_start[c+1]-1], in increasing index. Particles at a non-finite
+// position or more than a kilometre out (strays) are in no cell: they come last in `order`, in the
+// bin past the last cell.
 class CellGrid {
  public:
   void Bin(const std::vector<Vec3>& x, double cell_edge);
+  size_t strays() const { return strays_; }
+  bool IsStray(size_t i) const { return cell_of[i] == stray_bin_; }
 
   int nx() const { return n_[0]; }
   int ny() const { return n_[1]; }
@@ -34,7 +38,7 @@ class CellGrid {
            static_cast<size_t>(iz) * stride_[2];
   }
 
-  std::vector<uint32_t> cell_start;  // cells + 1
+  std::vector<uint32_t> cell_start;  // cells + 2 (the strays' bin last)
   std::vector<uint32_t> order;       // particle indices sorted by cell (see CellIndex), stable
   std::vector<uint32_t> cell_of;     // cell of each particle
 
@@ -43,6 +47,8 @@ class CellGrid {
   double inv_edge_ = 1.0;
   int n_[3] = {1, 1, 1};
   size_t stride_[3] = {1, 1, 1};
+  size_t strays_ = 0;
+  uint32_t stray_bin_ = 1;  // the index past the last cell
 };
 
 class NeighborList {

@@ -16,6 +16,14 @@
 namespace dem {
 
 using Vec3 = Eigen::Vector3d;
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are flat arrays of doubles");
+
+// The doubles of a Vec3 array, three per element, as the hot loops index them. A cast rather than
+// data()->data(), which calls a member through the null pointer of an empty array.
+inline double* Flat(std::vector<Vec3>& v) { return reinterpret_cast<double*>(v.data()); }
+inline const double* Flat(const std::vector<Vec3>& v) {
+  return reinterpret_cast<const double*>(v.data());
+}
 
 struct Particles {
   // State

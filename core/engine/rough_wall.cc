@@ -25,11 +25,14 @@ RoughWall::RoughWall(std::vector<Eigen::Vector3d> centres, double dw, double max
     lo = std::numeric_limits<double>::infinity();
     hi = -lo;
     for (const Eigen::Vector3d& c : centres_) {
+      if (!c.allFinite()) throw std::invalid_argument("RoughWall: a centre is not finite");
       lo = std::min(lo, c.minCoeff());
       hi = std::max(hi, c.maxCoeff());
     }
   }
   const double span = hi - lo;
+  // Finite centres can still span more than a double holds; the binning's casts need a finite box.
+  if (!std::isfinite(span)) throw std::invalid_argument("RoughWall: centres span no finite box");
   // The dense CSR costs 4 bytes per cell; the shell occupies only a few cells in n^2 of n^3, so
   // small query radii (0.25 mm wall with 1 mm grains: ~560^3 cells) would spend ~0.7 GB on empty
   // cells. Cap the grid at ~8 cells per wall particle (32 bytes each, ~ the centre itself): larger

@@ -4,7 +4,7 @@
 // once in that frame (here), and never integrated.
 #pragma once
 
-#include <cassert>
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -27,8 +27,8 @@ class RoughWall {
   const Eigen::Vector3d& centre(size_t k) const { return centres_[k]; }
   const std::vector<Eigen::Vector3d>& centres() const { return centres_; }
 
-  // Calls f(k) for every wall particle k whose centre is within `radius` (<= max_query_radius) of
-  // p, p in the tumbler frame. Order is deterministic.
+  // Calls f(k) for every wall particle k whose centre is within `radius` of p, p in the tumbler
+  // frame. Order is deterministic. Up to max_query_radius a query visits 27 cells; beyond it more.
   template <class F>
   void ForEachWithin(const Eigen::Vector3d& p, double radius, F&& f) const;
 
@@ -44,21 +44,25 @@ class RoughWall {
 
 template <class F>
 void RoughWall::ForEachWithin(const Eigen::Vector3d& p, double radius, F&& f) const {
-  assert(radius <= cell_);
   const double r2 = radius * radius;
+  // A radius above the cell (a caller with a larger skin than the wall was built for) widens the
+  // block searched, rather than missing centres; up to the cell it is the 3 x 3 x 3 block. Counted
+  // in double and capped, so that no radius reaches an undefined cast (NaN finds nothing).
+  const double span = std::ceil(radius / cell_);
+  if (!(span >= 0.0)) return;
+  const int reach = span > 1.0 ? static_cast<int>(std::min(span, static_cast<double>(n_))) : 1;
   int c[3];
   for (int a = 0; a < 3; ++a) {
-    // floor, not truncation, for points below lo_; clamped to [-1, n_] so that any query, even far
-    // outside the grid or not finite, stays defined (no centre lies within a cell of such a point).
+    // floor, not truncation, for points below lo_; clamped to [-reach, n_ + reach - 1] so that any
+    // query, even far outside the grid or not finite, stays defined (no centre lies within
+    // `reach` cells of such a point).
     const double t = std::floor((p[a] - lo_) / cell_);
-    c[a] = t >= -1.0 ? (t <= n_ ? static_cast<int>(t) : n_) : -1;
+    const double lo = -reach, hi = n_ + reach - 1;
+    c[a] = t >= lo ? (t <= hi ? static_cast<int>(t) : static_cast<int>(hi)) : static_cast<int>(lo);
   }
-  for (int iz = c[2] - 1; iz <= c[2] + 1; ++iz) {
-    if (iz < 0 || iz >= n_) continue;
-    for (int iy = c[1] - 1; iy <= c[1] + 1; ++iy) {
-      if (iy < 0 || iy >= n_) continue;
-      for (int ix = c[0] - 1; ix <= c[0] + 1; ++ix) {
-        if (ix < 0 || ix >= n_) continue;
+  for (int iz = std::max(c[2] - reach, 0); iz <= std::min(c[2] + reach, n_ - 1); ++iz) {
+    for (int iy = std::max(c[1] - reach, 0); iy <= std::min(c[1] + reach, n_ - 1); ++iy) {
+      for (int ix = std::max(c[0] - reach, 0); ix <= std::min(c[0] + reach, n_ - 1); ++ix) {
         const size_t cell = (static_cast<size_t>(iz) * n_ + iy) * n_ + ix;
         for (uint32_t s = cell_start_[cell]; s < cell_start_[cell + 1]; ++s) {
           const uint32_t k = order_[s];

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -224,6 +225,24 @@ TEST(BandTrackerTest, NoSampleGivesNoSnapshot) {
   EXPECT_EQ(b.snapshots, 0);
   EXPECT_TRUE(b.compacity.empty());
   EXPECT_EQ(b.tagged_particles, 0);
+}
+
+// A blown-up particle (NaN, infinite or huge position) of the band is skipped, not cast to a cell
+// (UBSan checks the cast in the sanitizer build).
+TEST(BandTrackerTest, NonFiniteAndFarPositionsAreSkipped) {
+  BandOptions o;
+  o.x_min = -0.05;
+  o.x_max = -0.02;
+  o.slab_half_width = 0.01;
+  BandTracker band(kR, kCell, o);
+  Particles p = Lattice();
+  band.Observe(p, 0.0);
+  const double inf = std::numeric_limits<double>::infinity();
+  const Vec3 far[] = {Vec3(std::nan(""), 0, 0), Vec3(inf, 0, 0),   Vec3(0, 0, -inf),
+                      Vec3(1e30, 0, 1e30),      Vec3(-1e30, 0, 0), Vec3(-0.03, 0, 3e9)};
+  for (size_t k = 0; k < 6; ++k) p.x[k] = far[k];
+  band.Observe(p, 0.05);
+  EXPECT_GT(band.tagged_particles(), 0);
 }
 
 }  // namespace

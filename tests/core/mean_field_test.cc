@@ -1,5 +1,7 @@
 // Mean-field accumulator on synthetic snapshots with known answers (its frames: observables_test).
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -33,6 +35,23 @@ TEST(MeanFieldTest, MassWeightedVelocityCompacityAndValidity) {
   EXPECT_EQ(f.valid[k], 1);
   EXPECT_EQ(f.valid[0], 0);  // a corner cell of the cube
   EXPECT_NEAR(f.origin[0], -c * h, 1e-15);
+}
+
+// A blown-up particle (NaN, infinite or huge position) between two guard checks is skipped, not
+// cast to a cell (UBSan checks the cast in the sanitizer build); the others still count.
+TEST(MeanFieldTest, NonFiniteAndFarPositionsAreSkipped) {
+  MeanFieldAccumulator acc(0.05, 0.01);
+  const double inf = std::numeric_limits<double>::infinity();
+  Particles p;
+  p.Add(Vec3(0.001, 0, 0), Vec3(1, 0, 0), Vec3::Zero(), 0.002, 1000.0);
+  for (const Vec3& x : {Vec3(std::nan(""), 0, 0), Vec3(0, inf, 0), Vec3(0, 0, -inf),
+                        Vec3(1e30, 0, 0), Vec3(-1e30, -1e30, -1e30), Vec3(3e9, 0, 0)})
+    p.Add(x, Vec3(1, 0, 0), Vec3::Zero(), 0.002, 1000.0);
+  acc.Accumulate(p);
+  const MeanFields f = acc.Result(0.0, 1.0);
+  int64_t samples = 0;
+  for (int64_t s : f.samples) samples += s;
+  EXPECT_EQ(samples, 1);
 }
 
 }  // namespace

@@ -4,14 +4,18 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <set>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/engine/neighbor_list.h"
 #include "core/engine/world.h"
+#include "core/run/stability_guard.h"
 #include "core/scene/bed_placement.h"
 
 namespace dem {
@@ -135,6 +139,65 @@ TEST(NeighborListTest, ContactHistorySurvivesRebuildsAndReordering) {
   EXPECT_GT(b.list_builds() - builds_before, 30);
   EXPECT_GT(loaded, 150u);  // enough springs for the comparison to mean something
   EXPECT_LT(worst, 1e-12);
+}
+
+// A NaN, infinite or huge position (a blown-up or escaped particle) is kept out of the grid before
+// any float-to-int cast (UBSan checks the casts in the sanitizer build): the others' pairs are
+// still exactly the brute-force ones, the strays have none and are counted, and a World holding one
+// steps on until the stability guard stops the run naming it.
+TEST(NeighborListTest, NonFiniteAndHugePositionsAreStraysWithoutPairs) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<Vec3> strays = {Vec3(std::nan(""), 0, 0), Vec3(0, inf, 0),
+                                    Vec3(-inf, -inf, -inf),   Vec3(1e30, 0, 0),
+                                    Vec3(-1e30, 1e30, -1e30), Vec3(0, 0, 2e3)};
+  std::mt19937_64 rng(4);
+  Particles p;
+  for (int k = 0; k < 600; ++k) {
+    if (k % 100 == 50) p.Add(strays[k / 100], Vec3::Zero(), Vec3::Zero(), 0.002, 1000.0);
+    p.Add(Vec3(0.02 * Uniform01(rng), 0.02 * Uniform01(rng), 0.02 * Uniform01(rng)), Vec3::Zero(),
+          Vec3::Zero(), 0.002, 1000.0);
+  }
+  for (int threads : {1, 2}) {
+    NeighborList list(0.0003, true);
+    list.Build(p, {}, threads);
+    EXPECT_EQ(list.grid().strays(), strays.size());
+    std::set<std::pair<uint32_t, uint32_t>> found;
+    for (uint32_t i = 0; i < p.size(); ++i) {
+      if (list.grid().IsStray(i)) EXPECT_EQ(list.start_[i + 1], list.start_[i]) << i;
+      for (uint32_t s = list.start_[i]; s < list.start_[i + 1]; ++s) {
+        const uint32_t j = list.j_[s];
+        EXPECT_FALSE(list.grid().IsStray(j)) << i << " " << j;
+        const double rs = p.radius[i] + p.radius[j];
+        if ((p.x[i] - p.x[j]).squaredNorm() < rs * rs) found.emplace(i, j);
+      }
+    }
+    EXPECT_GT(found.size(), 50u);
+    EXPECT_EQ(found, BruteForce(p)) << threads;
+    // The grid spans the particles in range, not the strays: a few cells per axis.
+    EXPECT_LE(list.grid().nx() * list.grid().ny() * list.grid().nz(), 10 * 10 * 10);
+  }
+
+  // No wall: nothing pushes a stray back into range, so it stays one.
+  for (const Vec3& x : strays) {
+    WorldConfig c;
+    c.threads = 2;
+    c.reorder_every = 1;
+    World w(c);
+    const double R = 0.02;
+    for (int k = 0; k < 216; ++k)  // a lattice of 6^3 apart: only the stray breaks a guard
+      w.AddParticle(0.0025 * Vec3(k % 6, k / 6 % 6, k / 36), Vec3::Zero(), 0.002);
+    w.Run(10);
+    w.mutable_particles().x[17] = x;
+    const int64_t id = w.particles().id[17];
+    w.Run(20);
+    EXPECT_EQ(w.neighbor_list().grid().strays(), 1u);
+    GuardLimits limits;
+    limits.escape_radius = R + 0.004;
+    const Status s = StabilityGuard(limits).Check(w.particles(), w.TakeMaxOverlapRatio(),
+                                                  w.KineticEnergy(), w.step_count(), w.time());
+    ASSERT_FALSE(s.ok()) << x.transpose();
+    EXPECT_NE(s.message().find("particle " + std::to_string(id)), std::string::npos) << s.message();
+  }
 }
 
 }  // namespace

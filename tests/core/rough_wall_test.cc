@@ -175,9 +175,10 @@ Vec3 RandomDirection(std::mt19937_64& rng) {
 }
 
 // ForEachWithin returns exactly the brute-force set, for random points inside, near and outside the
-// wall and random radii up to the maximum, in the same order on every call. `max_query_radius` of
-// 0.1 mm on the 1 mm wall forces the memory cap (cell far above the radius).
-void ExpectLookupMatchesBruteForce(double dw, double max_query_radius, int queries) {
+// wall and random radii up to `over` times the maximum, in the same order on every call.
+// `max_query_radius` of 0.1 mm on the 1 mm wall forces the memory cap (cell far above the radius).
+void ExpectLookupMatchesBruteForce(double dw, double max_query_radius, int queries,
+                                   double over = 1.0) {
   const std::vector<Vec3>& centres = Wall(dw);
   const RoughWall wall(centres, dw, max_query_radius);
   ASSERT_EQ(wall.size(), centres.size());
@@ -196,7 +197,8 @@ void ExpectLookupMatchesBruteForce(double dw, double max_query_radius, int queri
     } else {
       p = Uniform(rng, 0.0, 1.5 * rc) * RandomDirection(rng);
     }
-    const double radius = q % 4 < 2 ? max_query_radius : Uniform(rng, 0.0, max_query_radius);
+    const double radius =
+        over * (q % 4 < 2 ? max_query_radius : Uniform(rng, 0.0, max_query_radius));
     std::vector<uint32_t> got, got_again, want;
     wall.ForEachWithin(p, radius, [&](uint32_t k) { got.push_back(k); });
     wall.ForEachWithin(p, radius, [&](uint32_t k) { got_again.push_back(k); });
@@ -232,6 +234,31 @@ TEST(RoughWallLookup, MatchesBruteForceTwoMillimetre) {
 TEST(RoughWallLookup, MatchesBruteForceWithMemoryCap) {
   ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.001, 1e-4, 1000));
   ExpectLookupMatchesBruteForce(0.001, 0.0015, 1000);
+}
+
+// A radius above the one the wall was built for (a larger skin than the grid's cell; the 6 mm
+// wall's queries of 6.1 mm below found the lookup's assert on it) widens the search instead of
+// missing centres.
+TEST(RoughWallLookup, RadiiAboveTheBuiltMaximumWidenTheSearch) {
+  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.002, 0.5 * 0.0021 + 0.001, 1000, 3.0));
+  ASSERT_NO_FATAL_FAILURE(ExpectLookupMatchesBruteForce(0.006, 0.005, 500, 1.3));
+}
+
+// A wall of non-finite centres, or centres too far apart for a finite box, is refused before its
+// binning casts them.
+TEST(RoughWallLookup, RefusesNonFiniteCentres) {
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(RoughWall({Vec3(0, 0, 0), Vec3(std::nan(""), 0, 0)}, 0.002, 0.003),
+               std::invalid_argument);
+  EXPECT_THROW(RoughWall({Vec3(inf, 0, 0)}, 0.002, 0.003), std::invalid_argument);
+  EXPECT_THROW(RoughWall({Vec3(-1e308, 0, 0), Vec3(1e308, 0, 0)}, 0.002, 0.003),
+               std::invalid_argument);
+  const RoughWall far({Vec3(-1e300, 0, 0), Vec3(1e300, 0, 0)}, 0.002, 0.003);
+  int calls = 0;
+  far.ForEachWithin(Vec3(1e300, 0, 0), 0.003, [&](uint32_t) { ++calls; });
+  far.ForEachWithin(Vec3::Zero(), std::nan(""), [&](uint32_t) { ++calls; });
+  far.ForEachWithin(Vec3::Zero(), inf, [&](uint32_t) { ++calls; });
+  EXPECT_EQ(calls, 3);  // itself, nothing for NaN, both for an infinite radius
 }
 
 // Degenerate inputs stay defined: an empty wall, and queries far outside or not finite find
