@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -66,11 +67,24 @@ struct H5Type<uint64_t> {
   static hid_t File() { return H5T_STD_U64LE; }
 };
 
+// Header strings (the effective spec is the longest) are far below this; a larger size in a
+// damaged header must not size an allocation.
+constexpr size_t kMaxStringAttr = 1 << 20;
+
+// One element: the attribute reads below hold exactly one value.
+bool IsSingleValue(hid_t a) {
+  const hid_t space = H5Aget_space(a);
+  const bool one = space >= 0 && H5Sget_simple_extent_npoints(space) == 1;
+  if (space >= 0) H5Sclose(space);
+  return one;
+}
+
 bool ReadStringAttr(hid_t obj, const char* name, std::string* out) {
   if (H5Aexists(obj, name) <= 0) return false;
   const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
   const hid_t type = H5Aget_type(a);
-  bool ok = H5Tget_class(type) == H5T_STRING && !H5Tis_variable_str(type);
+  bool ok = H5Tget_class(type) == H5T_STRING && !H5Tis_variable_str(type) && IsSingleValue(a) &&
+            H5Tget_size(type) <= kMaxStringAttr;
   if (ok) {
     std::string s(H5Tget_size(type), '\0');
     ok = H5Aread(a, type, s.data()) >= 0;
@@ -85,7 +99,7 @@ bool ReadStringAttr(hid_t obj, const char* name, std::string* out) {
 bool ReadScalarAttr(hid_t obj, const char* name, hid_t mem, void* out) {
   if (H5Aexists(obj, name) <= 0) return false;
   const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
-  const bool ok = a >= 0 && H5Aread(a, mem, out) >= 0;
+  const bool ok = a >= 0 && IsSingleValue(a) && H5Aread(a, mem, out) >= 0;
   if (a >= 0) H5Aclose(a);
   return ok;
 }
@@ -232,6 +246,13 @@ StatusOr<std::unique_ptr<CheckpointReader>> CheckpointReader::Open(const std::st
   if (g >= 0) H5Gclose(g);
   if (p >= 0) H5Gclose(p);
   if (!header_ok) return InvalidArgument(path + ": no valid /checkpoint header (not a checkpoint)");
+  // Counts the resume adds to (resumes + 1) and reports: negative or at the type's end, a damaged
+  // header.
+  if (h.provenance.resumes < 0 || h.provenance.resumes == std::numeric_limits<int64_t>::max() ||
+      h.step < 0)
+    return InvalidArgument(path + ": /checkpoint header out of range (resumes " +
+                           std::to_string(h.provenance.resumes) + ", step " +
+                           std::to_string(h.step) + ")");
   if (version != kFormatVersion)
     return InvalidArgument(path + ": checkpoint format version " + std::to_string(version) +
                            ", this demd reads " + std::to_string(kFormatVersion));
@@ -286,16 +307,32 @@ void CheckpointReader::ReadVector(const char* name, int64_t mem_type, size_t per
   if (H5Lexists(groups_.back(), name, H5P_DEFAULT) <= 0) return Fail("missing " + where);
   const hid_t d = H5Dopen2(groups_.back(), name, H5P_DEFAULT);
   const hid_t space = H5Dget_space(d);
+  const hid_t type = H5Dget_type(d);
+  // The rank before the dims: HDF5 writes all of them, and there is room for two (a rank-3 dataset
+  // wrote past `dims`, unseen by ASan, which does not see inside HDF5).
+  const int rank = H5Sget_simple_extent_ndims(space);
   hsize_t dims[2] = {0, 0};
-  const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
-  const bool shape_ok = per_row > 1 ? rank == 2 && dims[1] == per_row : rank == 1;
+  const bool shape_ok = (per_row > 1 ? rank == 2 : rank == 1) &&
+                        H5Sget_simple_extent_dims(space, dims, nullptr) == rank &&
+                        (per_row == 1 || dims[1] == per_row);
+  // The rows as stored: every element written (never compressed, never left to fill values), and
+  // no more of them than the file's bytes hold, so that a damaged shape cannot size the allocation
+  // below.
+  const size_t element = type >= 0 ? H5Tget_size(type) : 0;
+  hsize_t file_size = 0;
+  H5Fget_filesize(file_, &file_size);
+  const bool stored = element > 0 && dims[0] <= file_size / (per_row * element) &&
+                      H5Dget_storage_size(d) >= dims[0] * per_row * element;
   if (!shape_ok) {
     Fail(where + " has the wrong shape");
+  } else if (!stored) {
+    Fail(where + ": " + std::to_string(dims[0]) + " rows, more than the file stores");
   } else {
     values.resize(dims[0]);  // one element per row (a Vec3 is a row of 3)
     if (dims[0] > 0 && H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
       Fail("cannot read " + where);
   }
+  if (type >= 0) H5Tclose(type);
   H5Sclose(space);
   H5Dclose(d);
 }

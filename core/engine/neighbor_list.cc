@@ -111,11 +111,24 @@ void NeighborList::Visit(Archive& ar, size_t n) {
   ar.Field("x_ref", x_ref_);
   if (!ar.loading()) return;
   const bool rows = start_.size() == n + 1 && reach_.size() == n + 1 && work_.size() == n + 1 &&
-                    x_ref_.size() == n && j_.size() == (n > 0 ? start_[n] : 0);
+                    x_ref_.size() == n && start_[0] == 0 && j_.size() == start_[n];
   const bool history = keep_history_ ? zeta_.size() == j_.size() && touching_.size() == j_.size()
                                      : zeta_.empty() && touching_.empty();
-  if (!rows || !history)
-    ar.Fail("neighbor_list: arrays inconsistent with " + std::to_string(n) + " particles");
+  const std::string bad =
+      "neighbor_list: arrays inconsistent with " + std::to_string(n) + " particles";
+  if (!rows || !history) return ar.Fail(bad);
+  // As the pair loop reads them: rows ascending in j_, partners j > i within the particles, rows
+  // sorted (FindHistory searches them), reach_ and work_ as Build makes them (the threads' split).
+  for (size_t i = 0; i < n; ++i) {
+    if (start_[i + 1] < start_[i]) return ar.Fail(bad);
+    for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
+      if (j_[s] <= i || j_[s] >= n || (s > start_[i] && j_[s] <= j_[s - 1])) return ar.Fail(bad);
+    }
+    const uint32_t reach =
+        start_[i + 1] > start_[i] ? std::max(reach_[i], j_[start_[i + 1] - 1] + 1) : reach_[i];
+    if (reach_[i + 1] != reach || work_[i + 1] < work_[i]) return ar.Fail(bad);
+  }
+  if (reach_[0] != 0 || work_[0] != 0) return ar.Fail(bad);
 }
 
 void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previous_index,

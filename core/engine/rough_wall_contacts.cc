@@ -1,6 +1,7 @@
 #include "core/engine/rough_wall_contacts.h"
 
 #include <algorithm>
+#include <string>
 
 #include <omp.h>
 
@@ -76,6 +77,34 @@ void RoughWallContacts::Build(const Particles& p, double theta,
       }
     }
   }
+}
+
+// Restored arrays are checked as the force loop uses them: rows ascending in the CSR, candidate
+// particles exactly the non-empty rows (ascending, for the threads' binary search), wall indices
+// within the wall.
+void RoughWallContacts::Visit(Archive& ar, size_t n) {
+  ar.Field("skin", skin_);
+  ar.Field("particles", particles_);
+  ar.Field("x_ref_tumbler", x_ref_tumbler_);
+  ar.Field("start", start_);
+  ar.Field("k", k_);
+  ar.Field("zeta", zeta_);
+  if (!ar.loading()) return;
+  const std::string bad = "rough_wall_contacts: arrays inconsistent with " + std::to_string(n) +
+                          " particles and " + std::to_string(wall_->size()) + " wall particles";
+  if (start_.size() != n + 1 || start_[0] != 0 || k_.size() != start_[n] ||
+      x_ref_tumbler_.size() != particles_.size() || (keep_history_ && zeta_.size() != k_.size()))
+    return ar.Fail(bad);
+  size_t q = 0;  // next entry of particles_
+  for (size_t i = 0; i < n; ++i) {
+    if (start_[i + 1] < start_[i]) return ar.Fail(bad);
+    if (start_[i + 1] == start_[i]) continue;
+    if (q >= particles_.size() || particles_[q] != i) return ar.Fail(bad);
+    ++q;
+  }
+  if (q != particles_.size()) return ar.Fail(bad);
+  for (uint32_t k : k_)
+    if (k >= wall_->size()) return ar.Fail(bad);
 }
 
 bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, int threads) const {

@@ -39,6 +39,7 @@ class RoughWallContacts {
   const RoughWall& wall() const { return *wall_; }
   std::shared_ptr<const RoughWall> shared_wall() const { return wall_; }
   double tumbler_radius() const { return tumbler_radius_; }
+  double skin() const { return skin_; }
   void set_skin(double skin) { skin_ = skin; }
   size_t pair_count() const { return k_.size(); }
 
@@ -56,17 +57,7 @@ class RoughWallContacts {
 
   // The candidate pairs, their histories and reference positions, for checkpoints (the wall
   // particles themselves are regenerated from the job's seed). `n`: the bed particle count.
-  void Visit(Archive& ar, size_t n) {
-    ar.Field("skin", skin_);
-    ar.Field("particles", particles_);
-    ar.Field("x_ref_tumbler", x_ref_tumbler_);
-    ar.Field("start", start_);
-    ar.Field("k", k_);
-    ar.Field("zeta", zeta_);
-    if (ar.loading() && (start_.size() != n + 1 || x_ref_tumbler_.size() != particles_.size() ||
-                         k_.size() != start_[n] || (keep_history_ && zeta_.size() != k_.size())))
-      ar.Fail("rough_wall_contacts: arrays inconsistent with " + std::to_string(n) + " particles");
-  }
+  void Visit(Archive& ar, size_t n);
 
   // Particles with at least one candidate wall particle.
   const std::vector<uint32_t>& particles() const { return particles_; }

@@ -62,10 +62,20 @@ struct SmoothSphereWall {
   std::vector<uint32_t> candidates;
   std::vector<Vec3> zeta;  // per particle (index = particle index), tangential history
 
-  // The radius comes from the scene; the candidates and springs are the state.
-  void Visit(Archive& ar) {
+  // The radius comes from the scene; the candidates and springs are the state. `n`: the particle
+  // count; restored candidates must be ascending particle indices (the force loop indexes by them
+  // and finds each thread's by binary search).
+  void Visit(Archive& ar, size_t n) {
     ar.Field("candidates", candidates);
     ar.Field("zeta", zeta);
+    if (!ar.loading()) return;
+    if (zeta.size() != n) ar.Fail("smooth_wall: zeta size");
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      if (candidates[c] >= n || (c > 0 && candidates[c] <= candidates[c - 1])) {
+        ar.Fail("smooth_wall: candidates are not ascending particle indices");
+        return;
+      }
+    }
   }
 
   void SelectCandidates(const Particles& p, double skin) {

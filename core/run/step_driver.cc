@@ -62,6 +62,11 @@ void StepDriver::Visit(Archive& ar) {
   if (phase < static_cast<int>(RunPhase::kSettling) ||
       phase > static_cast<int>(RunPhase::kSampling))
     ar.Fail("run: phase " + std::to_string(phase) + " is not 1, 2 or 3");
+  // Advance counts the phase's steps left from these (a drain at a chunk's last step saves
+  // chunk_steps = kGuardInterval); out of range they overflow it.
+  if (taken_ < 0 || chunk_done_ < 0 || chunk_done_ > kGuardInterval)
+    ar.Fail("run: phase_steps " + std::to_string(taken_) + " or chunk_steps " +
+            std::to_string(chunk_done_) + " out of range");
   last_report_step_ = world_->step_count();
 }
 
