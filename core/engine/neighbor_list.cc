@@ -120,7 +120,7 @@ void NeighborList::Visit(Archive& ar, size_t n) {
   // As the pair loop reads them: rows ascending in j_, partners j > i within the particles, rows
   // sorted (FindHistory searches them), reach_ and work_ as Build makes them (the threads' split).
   for (size_t i = 0; i < n; ++i) {
-    if (start_[i + 1] < start_[i]) return ar.Fail(bad);
+    if (start_[i + 1] < start_[i] || start_[i + 1] > j_.size()) return ar.Fail(bad);
     for (uint32_t s = start_[i]; s < start_[i + 1]; ++s) {
       if (j_[s] <= i || j_[s] >= n || (s > start_[i] && j_[s] <= j_[s - 1])) return ar.Fail(bad);
     }

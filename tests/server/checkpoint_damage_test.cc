@@ -236,6 +236,8 @@ TEST_F(CheckpointDamage, IndicesTheStepFollowsAreChecked) {
       {"state/world/neighbor_list/j", [](auto& v) { v.at(v.size() - 1) = 1 << 20; },
        "neighbor_list"},
       {"state/world/neighbor_list/start", [](auto& v) { v[1] = v.back() + 7; }, "neighbor_list"},
+      // Found by checkpoint_fuzz in the check itself: a row ending past j before the last row.
+      {"state/world/neighbor_list/start", [](auto& v) { v[1] = v.back() + 1000; }, "neighbor_list"},
       {"state/world/particles/id", [](auto& v) { v[4] = v[3]; }, "ids are not a permutation"},
       {"state/world/particles/id", [](auto& v) { v[0] = -1; }, "ids are not a permutation"},
       {"state/world/smooth_wall/candidates", [](auto& v) { v.at(v.size() - 1) = 1 << 20; },
