@@ -304,7 +304,13 @@ StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer
   if (Status s = CheckConfig(config); !s.ok()) return s;
   StatusOr<Scene> scene = BuildScene(config, ChooseThreads(config));
   if (!scene.ok()) return scene.status();
-  JobRun run(config, observer, std::move(*scene));
+  return RunSimulation(config, std::move(*scene), observer, resume);
+}
+
+StatusOr<RunOutput> RunSimulation(const SimConfig& config, Scene scene, RunObserver* observer,
+                                  Archive* resume) {
+  if (Status s = CheckConfig(config); !s.ok()) return s;
+  JobRun run(config, observer, std::move(scene));
   if (Status s = run.CheckNumerics(); !s.ok()) return s;
   if (resume != nullptr) {
     if (Status s = run.Restore(*resume); !s.ok()) return s;

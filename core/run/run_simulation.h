@@ -10,6 +10,7 @@
 #include "core/analysis/mean_fields.h"
 #include "core/analysis/observables.h"
 #include "core/engine/archive.h"
+#include "core/scene/scene_builder.h"
 #include "core/scene/sim_config.h"
 
 namespace dem {
@@ -105,6 +106,12 @@ struct RunOutput {
 // OnCheckpoint saved it): the run continues from there. Errors as above, and kInvalidArgument
 // when the checkpoint does not fit the config or is damaged (its message says which field).
 StatusOr<RunOutput> RunSimulation(const SimConfig& config, RunObserver* observer,
+                                  Archive* resume = nullptr);
+
+// The same on `scene`, which BuildScene made for `config` (or a copy of such a scene: a World is
+// copyable), for callers that run one scene many times without building it each time (the
+// checkpoint fuzzer; a rough wall takes seconds to generate there).
+StatusOr<RunOutput> RunSimulation(const SimConfig& config, Scene scene, RunObserver* observer,
                                   Archive* resume = nullptr);
 
 }  // namespace dem
