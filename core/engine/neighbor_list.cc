@@ -42,12 +42,11 @@ void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
   inv_edge_ = 1.0 / cell_edge;
   for (int a = 0; a < 3; ++a) {
     lo_[a] = lo[a];
-    // Cap the grid so that a stray particle cannot make it huge; the engine's escape guard stops
-    // such runs anyway, and clamped coordinates only cost extra distance tests. Capped in double:
-    // the cast itself would be undefined beyond int.
+    // Capped in double: the cast itself would be undefined beyond int.
     const double extent = std::floor((hi[a] - lo[a]) * inv_edge_);
     n_[a] = 1 + (extent > 0.0 ? static_cast<int>(std::min(extent, 1023.0)) : 0);
   }
+  CapCells(x, std::max<double>(kMinCellCap, 8.0 * static_cast<double>(n)));
   int axes[3] = {0, 1, 2};  // by extent, smallest first; ties keep x, y, z
   std::stable_sort(axes, axes + 3, [&](int a, int b) { return n_[a] < n_[b]; });
   stride_[axes[0]] = 1;
@@ -70,6 +69,33 @@ void CellGrid::Bin(const std::vector<Vec3>& x, double cell_edge) {
   order.resize(n);
   std::vector<uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
   for (size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = static_cast<uint32_t>(i);
+}
+
+// A particle far from the others (escaped, or a run blowing up, before the guards see it) would
+// stretch the grid over up to 1024^3 cells (4 GiB of cell_start; found by checkpoint_fuzz). Past
+// the cap, the longest axes are halved until the grid fits, each over a window centred on the
+// median particle so that the bed keeps its cells; particles outside the window are clamped into
+// its edge cells, which costs distance tests, never a pair. A bed alone never reaches the cap
+// (about one cell per particle), so its grid is the same as without it.
+void CellGrid::CapCells(const std::vector<Vec3>& x, double max_cells) {
+  const auto cells = [&] { return static_cast<double>(n_[0]) * n_[1] * n_[2]; };
+  if (cells() <= max_cells) return;
+  const int full[3] = {n_[0], n_[1], n_[2]};
+  while (cells() > max_cells) {
+    int a = 0;
+    for (int b = 1; b < 3; ++b) a = n_[b] > n_[a] ? b : a;
+    n_[a] = std::max(1, n_[a] / 2);
+  }
+  std::vector<double> c;
+  c.reserve(x.size());
+  for (int a = 0; a < 3; ++a) {
+    if (n_[a] == full[a]) continue;
+    c.clear();
+    for (const Vec3& p : x)
+      if (InRange(p)) c.push_back(p[a]);
+    std::nth_element(c.begin(), c.begin() + c.size() / 2, c.end());
+    lo_[a] = std::max(lo_[a], c[c.size() / 2] - 0.5 * n_[a] / inv_edge_);
+  }
 }
 
 int CellGrid::CellCoord(double value, int axis) const {

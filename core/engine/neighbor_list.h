@@ -19,6 +19,9 @@ namespace dem {
 // bin past the last cell.
 class CellGrid {
  public:
+  // The grid's cap is 8 cells per particle, never below this (8 MiB of cell_start); see CapCells.
+  static constexpr double kMinCellCap = 1 << 21;
+
   void Bin(const std::vector<Vec3>& x, double cell_edge);
   size_t strays() const { return strays_; }
   bool IsStray(size_t i) const { return cell_of[i] == stray_bin_; }
@@ -43,6 +46,8 @@ class CellGrid {
   std::vector<uint32_t> cell_of;     // cell of each particle
 
  private:
+  void CapCells(const std::vector<Vec3>& x, double max_cells);
+
   double lo_[3] = {0, 0, 0};
   double inv_edge_ = 1.0;
   int n_[3] = {1, 1, 1};

@@ -200,5 +200,35 @@ TEST(NeighborListTest, NonFiniteAndHugePositionsAreStraysWithoutPairs) {
   }
 }
 
+// Particles far from the bed but in range (an escape 900 m out on every axis, on both sides) would
+// stretch the grid to 1024^3 cells, a 4 GiB allocation (found by checkpoint_fuzz): the grid stays
+// under its cap, keeps fine cells around the bed, and the pairs are still exactly the brute-force
+// ones.
+TEST(NeighborListTest, FarParticlesDoNotStretchTheGrid) {
+  std::mt19937_64 rng(8);
+  Particles p;
+  p.Add(Vec3(900, 900, 900), Vec3::Zero(), Vec3::Zero(), 0.002, 1000.0);
+  for (int k = 0; k < 2000; ++k)
+    p.Add(Vec3(0.03 * Uniform01(rng), 0.03 * Uniform01(rng), 0.03 * Uniform01(rng)), Vec3::Zero(),
+          Vec3::Zero(), 0.002, 1000.0);
+  p.Add(Vec3(-900, -900, -900), Vec3::Zero(), Vec3::Zero(), 0.002, 1000.0);
+  p.Add(Vec3(-900, -900, -900.001), Vec3::Zero(), Vec3::Zero(), 0.002, 1000.0);  // a pair out there
+  NeighborList list(0.0003, false);
+  list.Build(p, {}, 2);
+  const CellGrid& g = list.grid();
+  const double cells = static_cast<double>(g.nx()) * g.ny() * g.nz();
+  EXPECT_LE(cells, CellGrid::kMinCellCap);
+  EXPECT_GE(std::min({g.nx(), g.ny(), g.nz()}), 64);  // the bed's 13 cells per axis and more
+  std::set<std::pair<uint32_t, uint32_t>> found;
+  for (uint32_t i = 0; i < p.size(); ++i)
+    for (uint32_t s = list.start_[i]; s < list.start_[i + 1]; ++s) {
+      const uint32_t j = list.j_[s];
+      const double rs = p.radius[i] + p.radius[j];
+      if ((p.x[i] - p.x[j]).squaredNorm() < rs * rs) found.emplace(i, j);
+    }
+  EXPECT_EQ(found, BruteForce(p));
+  EXPECT_EQ(found.count({2001, 2002}), 1u);
+}
+
 }  // namespace
 }  // namespace dem
