@@ -14,4 +14,10 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/plot/dem_plot.py ${CMAKE_CURRENT_BINA
 add_executable(demctl main.cc)
 target_link_libraries(demctl PRIVATE dem_client dem_version)
 install(TARGETS demctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The bash completion, generated from demctl's own command line after each link.
+add_custom_command(TARGET demctl POST_BUILD
+  COMMAND $<TARGET_FILE:demctl> completion bash > ${CMAKE_CURRENT_BINARY_DIR}/demctl.bash
+  COMMENT "demctl completion bash")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/demctl.bash
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions RENAME demctl)
 install(PROGRAMS plot/dem_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/tumbler_dem)

@@ -7,8 +7,14 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include <grpcpp/grpcpp.h>
+
+namespace CLI {
+class App;
+}
 
 #include "dem/v1/dem.grpc.pb.h"
 #include "dem/v1/dem.pb.h"
@@ -27,14 +33,17 @@ enum ExitCode : int {
   kExitLocalIo = 7,       // cannot write the output file of fetch
   kExitServerError = 8,   // any other gRPC error (INTERNAL, UNIMPLEMENTED, ...)
   kExitAuth = 9,          // UNAUTHENTICATED or PERMISSION_DENIED
+  kExitTimedOut = 10,     // wait: the job had not ended within --timeout
 };
 
 // Footer text for `demctl --help`: the exit codes above, one per line.
 std::string ExitCodeHelp();
 
 int ExitCodeForStatus(const grpc::Status& status);
+// The google.rpc.BadRequest field violations (field, description) in a status's details.
+std::vector<std::pair<std::string, std::string>> FieldViolations(const grpc::Status& status);
 // "cannot reach server at HOST: ...", "invalid argument: <server message>", ...: what follows
-// "demctl: <action>: " on stderr.
+// "demctl: <action>: " on stderr. Several field violations come one per line.
 std::string DescribeStatus(const grpc::Status& status, std::string_view server, double timeout_s);
 
 // Everything a command needs besides its own options.
@@ -52,6 +61,7 @@ struct Context {
   // delivered data are resumed this many times in a row, waiting reconnect_backoff_s, doubled each
   // time and capped at 4 s.
   // Before each resume, GetJob waits up to reconnect_window_s for the server to be back.
+  bool ndjson = false;  // watch and wait print each JobEvent / the final Job as one JSON line
   int max_reconnects = 5;
   double reconnect_backoff_s = 0.5;
   double reconnect_window_s = 60;
@@ -66,6 +76,10 @@ struct SpecFlags {
       density, packing, polydispersity, settle_time, threads, name, grid_cell, frame_interval,
       fidelity;
   std::optional<bool> final_particles, mean_fields;
+  // outputs: the observables (dem.proto OutputSpec); the two lists are comma-separated lengths.
+  std::optional<std::string> trajectory_seeds_x, trajectory_height, topography_planes_y, band_x_min,
+      band_x_max, band_circulations, band_slab_half_width;
+  std::optional<bool> trajectories, topography, wall_profiles, recirculation, band;
 };
 
 // Parses a JobSpec in protobuf's JSON mapping (proto or lowerCamel field names; unknown fields are
@@ -76,6 +90,9 @@ dem::v1::JobSpec ParseSpecJson(std::string_view json, std::string_view source);
 // The --spec file (if any) first, then every given flag over it. Without --spec, --fill, --rpm and
 // --d are required. Ranges are left to the server. Throws UsageError.
 dem::v1::JobSpec BuildSpec(const SpecFlags& flags, std::istream* stdin_stream = nullptr);
+// Warnings for bare numbers that are surely a unit slip: "--d 4 has no unit, so it is 4 m: did
+// you mean 4mm?". Lengths without a unit are metres; these are far outside their range in metres.
+std::vector<std::string> UnitSlipHints(const SpecFlags& flags);
 
 struct SubmitOptions {
   SpecFlags spec;
@@ -84,9 +101,30 @@ struct SubmitOptions {
   std::string request_id;
   bool watch = false;    // after printing the id, watch the job as `demctl watch` does
   bool new_run = false;  // run even if an identical job already succeeded (SubmitJobRequest)
+  bool dry_run = false;  // validate and estimate only (SubmitJobRequest.validate_only)
+  bool json = false;     // print the SubmitJobResponse as protobuf JSON instead
+  std::string sweep;     // SubmitJobRequest.sweep label
 };
-// Prints the job id alone on stdout.
+// Prints the job id alone on stdout; with dry_run, what the job would be and cost.
 int RunSubmit(Context& ctx, const SubmitOptions& options);
+
+// `demctl sweep`: every spec flag but --spec and --name may hold a comma-separated list; the jobs
+// are the Cartesian product of the lists (the last flag varying fastest), all with one sweep
+// label. All are validated (validate_only) before the first is queued, so a bad combination
+// queues nothing. Each job's request_id is derived from the label and its spec, so running the
+// same sweep again (after an interruption) queues only the jobs it had not yet queued.
+struct SweepOptions {
+  SpecFlags spec;
+  std::string label;     // empty = "sweep-" and the UTC time
+  bool dry_run = false;  // validate and estimate every job, queue none
+  bool new_run = false;
+  bool json = false;  // one SubmitJobResponse per line (NDJSON)
+};
+// Prints one line per job: its id and the values of the swept flags; on stderr, the total.
+int RunSweep(Context& ctx, const SweepOptions& options);
+
+// The dry run as demctl prints it: counts, steps, memory, ETA, cached twin, effective spec.
+std::string FormatDryRun(const dem::v1::DryRun& dry);
 
 int RunStatus(Context& ctx, const std::string& id, bool json);
 
@@ -94,6 +132,7 @@ struct ListOptions {
   std::optional<std::string> state;  // queued|running|succeeded|failed|cancelled
   int limit = 100;                   // at most this many jobs, read a page at a time; 0 = all
   std::string owner;                 // admins: only this user's jobs
+  std::string sweep;                 // only the jobs of this sweep label
   bool json = false;
 };
 int RunList(Context& ctx, const ListOptions& options);
@@ -102,6 +141,11 @@ int RunList(Context& ctx, const ListOptions& options);
 // FAILED/CANCELLED 1 with the message on stderr). A broken stream is resumed from the last seq + 1;
 // if the server meanwhile restarted the job (Job.attempts grew) it is followed from seq 0 again.
 int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq = 0);
+
+// Waits, printing nothing, until the job ends or `timeout_s` passes (<= 0: no limit), polling
+// GetJob (every 0.2 s at first, backing off to 5 s) and riding out server restarts. Prints the
+// final state line (or the Job as JSON with ctx.ndjson). Exit codes as watch, and kExitTimedOut.
+int RunWait(Context& ctx, const std::string& id, double timeout_s);
 
 int RunCancel(Context& ctx, const std::string& id);
 // Removes an ended job, its result and its checkpoint from the server.
@@ -132,5 +176,10 @@ std::string PlotInterpreter();
 // Exit codes: 0 drawn; 2 usage (no input, not a result file); 7 the script is missing, cannot run,
 // or failed to draw (its message on stderr).
 int RunPlot(std::ostream& err, const PlotOptions& options);
+
+// The bash completion script of `app` (demctl's whole command line): every subcommand and every
+// long flag, generated so that it stays current. `demctl completion bash` prints it; the build
+// writes it next to demctl and installs it for bash-completion.
+std::string BashCompletion(CLI::App& app);
 
 }  // namespace dem::client

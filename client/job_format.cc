@@ -234,21 +234,44 @@ std::string FormatJobSummary(const Job& job) {
   return out;
 }
 
+namespace {
+
+// A length in mm, short: 0.004 -> "4", 0.0025 -> "2.5".
+std::string Millimetres(double metres) { return Printf("%g", metres * 1e3); }
+
+std::string_view FidelityName(dem::v1::Fidelity f) {
+  switch (f) {
+    case dem::v1::FIDELITY_BALANCED: return "balanced";
+    case dem::v1::FIDELITY_FAST: return "fast";
+    default: return "reference";  // unset means reference
+  }
+}
+
+}  // namespace
+
 std::string FormatJobTable(const std::vector<Job>& jobs, bool utc) {
-  std::vector<std::array<std::string, 6>> rows;
-  rows.push_back({"ID", "STATE", "PROGRESS", "PARTICLES", "NAME", "CREATED"});
+  constexpr size_t kColumns = 12;
+  std::vector<std::array<std::string, kColumns>> rows;
+  rows.push_back({"ID", "STATE", "PROGRESS", "FILL", "RPM", "D_MM", "WALL", "FIDELITY", "PARTICLES",
+                  "SWEEP", "NAME", "CREATED"});
   for (const Job& job : jobs) {
+    const dem::v1::JobSpec& spec = job.spec();
     const std::string progress =
         job.state() == dem::v1::JOB_STATE_QUEUED ? "-"
         : job.state() == dem::v1::JOB_STATE_SUCCEEDED
             ? "100%"
             : Printf("%.0f%%", std::floor(ProgressPercent(job.progress())));
+    const std::string wall =
+        spec.roughness() == 0.0 ? "smooth" : "rough " + Millimetres(spec.roughness()) + "mm";
     rows.push_back({job.id(), std::string(StateName(job.state())), progress,
+                    Printf("%g", spec.fill()), Printf("%g", spec.rpm()), Millimetres(spec.d()),
+                    wall, std::string(FidelityName(spec.fidelity())),
                     std::to_string(job.particle_count()),
-                    job.spec().name().empty() ? "-" : Truncate(Printable(job.spec().name()), 32),
+                    job.sweep().empty() ? "-" : Truncate(Printable(job.sweep()), 24),
+                    spec.name().empty() ? "-" : Truncate(Printable(spec.name()), 32),
                     FormatUnixTime(job.created_unix_s(), utc)});
   }
-  std::array<size_t, 6> width{};
+  std::array<size_t, kColumns> width{};
   for (const auto& r : rows) {
     for (size_t c = 0; c < r.size(); ++c) width[c] = std::max(width[c], r[c].size());
   }

@@ -40,6 +40,34 @@ void AddText(CLI::App* app, const std::string& name, const std::string& type,
       ->type_name(type);
 }
 
+// A negatable flag: --NAME sets true, --no-NAME false, neither leaves the --spec file's value.
+void AddSwitch(CLI::App* app, const std::string& name, std::optional<bool>& value,
+               const std::string& help) {
+  app->add_flag_function(
+      "--" + name + ",!--no-" + name, [&value](std::int64_t count) { value = count > 0; }, help);
+}
+
+// The observables of OutputSpec (dem.proto), each with its default there.
+void AddObservableFlags(CLI::App* submit, SpecFlags& f) {
+  AddSwitch(submit, "trajectories", f.trajectories, "mean trajectories (default: on)");
+  AddText(submit, "--trajectory-seeds-x", "LENGTHS", f.trajectory_seeds_x,
+          "axial seeds, comma-separated, e.g. -5cm,-2cm,0; default the paper's six");
+  AddText(submit, "--trajectory-height", "LENGTH", f.trajectory_height,
+          "seed distance from the wall, (0, R/2]; default 2mm");
+  AddSwitch(submit, "topography", f.topography, "flowing-layer topography (default: on)");
+  AddText(submit, "--topography-planes-y", "LENGTHS", f.topography_planes_y,
+          "planes y of the topography, comma-separated; default 3.5cm,0,-3.5cm");
+  AddSwitch(submit, "wall-profiles", f.wall_profiles, "near-wall profiles a, b, c (default: on)");
+  AddSwitch(submit, "recirculation", f.recirculation, "recirculation time (default: on)");
+  AddSwitch(submit, "band", f.band, "band of tagged particles (default: with recirculation)");
+  AddText(submit, "--band-x-min", "LENGTH", f.band_x_min, "band's axial start; default -4cm");
+  AddText(submit, "--band-x-max", "LENGTH", f.band_x_max, "band's axial end; default -3cm");
+  AddText(submit, "--band-circulations", "UINT", f.band_circulations,
+          "circulations before the band is shown, [1, 10]; default 2");
+  AddText(submit, "--band-slab-half-width", "LENGTH", f.band_slab_half_width,
+          "half-width of the band's slab, [d/2, R/2]; default 1.5 d");
+}
+
 void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   submit
       ->add_option_function<std::string>(
@@ -92,6 +120,7 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   submit->add_flag_function(
       "--mean-fields,!--no-mean-fields", [&f](std::int64_t count) { f.mean_fields = count > 0; },
       "compute/skip the time-averaged mean fields (default: compute)");
+  AddObservableFlags(submit, f);
 }
 
 // Every option and subcommand of the command line.
@@ -106,8 +135,12 @@ struct Cli {
   std::string from_seq_text = "0";
   dem::client::FetchOptions fetch_options;
   dem::client::PlotOptions plot_options;
+  dem::client::SweepOptions sweep_options;
   CLI::App *submit = nullptr, *status = nullptr, *list = nullptr, *watch = nullptr,
-           *cancel = nullptr, *fetch = nullptr, *plot = nullptr, *del = nullptr;
+           *cancel = nullptr, *fetch = nullptr, *plot = nullptr, *del = nullptr, *sweep = nullptr,
+           *wait = nullptr, *completion = nullptr;
+  std::string completion_shell = "bash";
+  double wait_timeout_s = 0;
 };
 
 void AddGlobalOptions(CLI::App& app, Cli& c) {
@@ -140,6 +173,22 @@ void AddJobCommands(CLI::App& app, Cli& c) {
   c.submit->add_flag("--new-run", c.submit_options.new_run,
                      "run it even if an identical job already succeeded on this server's build "
                      "(by default that result is returned at once, marked cached)");
+  c.submit->add_flag("--dry-run", c.submit_options.dry_run,
+                     "validate and estimate only: counts, steps, memory, run time, effective spec");
+  c.submit->add_option("--sweep", c.submit_options.sweep, "sweep label of the job (list --sweep)");
+  c.submit->add_flag("--json", c.submit_options.json,
+                     "print the SubmitJobResponse as protobuf JSON");
+
+  c.sweep = app.add_subcommand(
+      "sweep",
+      "queue the Cartesian product of comma-separated flag values (--roughness 0,1mm,2mm "
+      "--fill 0.2,0.3) under one label; all are validated before any is queued");
+  AddSpecFlags(c.sweep, c.sweep_options.spec);
+  c.sweep->add_option("--label", c.sweep_options.label,
+                      "sweep label, [A-Za-z0-9._-], at most 64; default sweep-<UTC time>");
+  c.sweep->add_flag("--dry-run", c.sweep_options.dry_run, "validate and estimate every job only");
+  c.sweep->add_flag("--new-run", c.sweep_options.new_run, "as submit --new-run");
+  c.sweep->add_flag("--json", c.sweep_options.json, "one SubmitJobResponse per line (NDJSON)");
 
   c.status = app.add_subcommand("status", "summary of one job");
   c.status->add_option("id", c.id, "job id")->required();
@@ -155,6 +204,7 @@ void AddJobCommands(CLI::App& app, Cli& c) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   c.list->add_option("--owner", c.list_options.owner, "admins: only this user's jobs");
+  c.list->add_option("--sweep", c.list_options.sweep, "only the jobs of this sweep label");
   c.list->add_flag("--json", c.list_options.json, "print the ListJobsResponse as protobuf JSON");
 
   c.watch = app.add_subcommand(
@@ -162,12 +212,23 @@ void AddJobCommands(CLI::App& app, Cli& c) {
   c.watch->add_option("id", c.id, "job id")->required();
   c.watch->add_option("--from-seq", c.from_seq_text, "start at this event sequence number")
       ->type_name("UINT");
+  c.watch->add_flag("--json", c.json, "each JobEvent as one line of protobuf JSON (NDJSON)");
+
+  c.wait = app.add_subcommand(
+      "wait", "block until a job ends, printing only its final state; exit codes as watch");
+  c.wait->add_option("id", c.id, "job id")->required();
+  c.wait->add_option("--timeout", c.wait_timeout_s,
+                     "give up after this many seconds (exit 10); 0 = never. After `wait`, "
+                     "--timeout is this, not the per-call deadline");
+  c.wait->add_flag("--json", c.json, "print the final Job as one line of protobuf JSON");
 
   c.cancel = app.add_subcommand("cancel", "cancel a queued or running job");
   c.cancel->add_option("id", c.id, "job id")->required();
+  c.cancel->add_flag("--json", c.json, "print the Job as one line of protobuf JSON");
 
   c.del = app.add_subcommand("delete", "remove an ended job: its record, result and checkpoint");
   c.del->add_option("id", c.id, "job id")->required();
+  c.del->add_flag("--json", c.json, "print the DeleteJobResponse as one line of protobuf JSON");
 }
 
 // fetch and plot: the commands about result files.
@@ -176,6 +237,10 @@ void AddFileCommands(CLI::App& app, Cli& c) {
       "fetch", "download the HDF5 result, verified against the server's size and SHA-256");
   c.fetch->add_option("id", c.fetch_options.id, "job id")->required();
   c.fetch->add_option("-o,--output", c.fetch_options.output, "output file; default ID.h5");
+
+  c.completion = app.add_subcommand(
+      "completion", "print the bash completion script (source it, or see the installed copy)");
+  c.completion->add_option("shell", c.completion_shell, "bash")->check(CLI::IsMember({"bash"}));
 
   c.plot = app.add_subcommand(
       "plot",
@@ -249,9 +314,11 @@ int Dispatch(const Cli& c) {
   ctx.terminal_columns = ctx.out_is_tty ? TerminalColumns() : 80;
 
   if (*c.submit) return dem::client::RunSubmit(ctx, c.submit_options);
+  if (*c.sweep) return dem::client::RunSweep(ctx, c.sweep_options);
   if (*c.status) return dem::client::RunStatus(ctx, c.id, c.json);
   if (*c.list) return dem::client::RunList(ctx, c.list_options);
   if (*c.watch) {
+    ctx.ndjson = c.json;
     std::uint64_t from_seq = 0;
     try {
       from_seq = dem::client::ParseUnsigned(c.from_seq_text, "--from-seq");
@@ -261,6 +328,8 @@ int Dispatch(const Cli& c) {
     }
     return dem::client::RunWatch(ctx, c.id, from_seq);
   }
+  ctx.ndjson = c.json;
+  if (*c.wait) return dem::client::RunWait(ctx, c.id, c.wait_timeout_s);
   if (*c.cancel) return dem::client::RunCancel(ctx, c.id);
   if (*c.del) return dem::client::RunDelete(ctx, c.id);
   if (*c.fetch) return dem::client::RunFetch(ctx, c.fetch_options);
@@ -291,9 +360,13 @@ int main(int argc, char** argv) {
     return dem::client::kExitUsage;
   }
   if (app.get_subcommands().empty()) {
-    std::cerr << "demctl: no command given; expected submit, status, list, watch, cancel, delete, "
-                 "fetch or plot (see demctl --help)\n";
+    std::cerr << "demctl: no command given; expected submit, sweep, status, list, watch, wait, "
+                 "cancel, delete, fetch, plot or completion (see demctl --help)\n";
     return dem::client::kExitUsage;
+  }
+  if (*c.completion) {  // local: no channel
+    std::cout << dem::client::BashCompletion(app);
+    return dem::client::kExitOk;
   }
   return Dispatch(c);
 }

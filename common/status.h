@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace dem {
 
@@ -22,6 +23,13 @@ enum class StatusCode {
   kUnauthenticated,  // no valid credentials
 };
 
+// One bad field of a request: its path (e.g. "outputs.grid_cell") and what is wrong with it, with
+// the allowed range. The transport sends them as google.rpc.BadRequest field violations.
+struct FieldViolation {
+  std::string field;
+  std::string description;
+};
+
 class [[nodiscard]] Status {
  public:
   Status() = default;
@@ -31,10 +39,17 @@ class [[nodiscard]] Status {
   bool ok() const { return code_ == StatusCode::kOk; }
   StatusCode code() const { return code_; }
   const std::string& message() const { return message_; }
+  // The fields that failed validation, all of them (empty for other errors).
+  const std::vector<FieldViolation>& violations() const { return violations_; }
+  Status& WithViolations(std::vector<FieldViolation> v) {
+    violations_ = std::move(v);
+    return *this;
+  }
 
  private:
   StatusCode code_ = StatusCode::kOk;
   std::string message_;
+  std::vector<FieldViolation> violations_;
 };
 
 inline Status InvalidArgument(std::string m) {

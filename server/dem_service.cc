@@ -6,8 +6,14 @@ namespace dem {
 
 Status DemServiceHandler::SubmitJob(const Caller& caller, const v1::SubmitJobRequest& req,
                                     v1::SubmitJobResponse* resp) {
-  StatusOr<v1::Job> job =
-      queue_->Submit(req.spec(), caller, JobQueue::SubmitOptions{req.new_run(), req.request_id()});
+  const JobQueue::SubmitOptions options{req.new_run(), req.request_id(), req.sweep()};
+  if (req.validate_only()) {
+    StatusOr<v1::DryRun> dry = queue_->DryRun(req.spec(), caller, options);
+    if (!dry.ok()) return dry.status();
+    *resp->mutable_dry_run() = std::move(*dry);
+    return Status::Ok();
+  }
+  StatusOr<v1::Job> job = queue_->Submit(req.spec(), caller, options);
   if (!job.ok()) return job.status();
   *resp->mutable_job() = std::move(*job);
   return Status::Ok();

@@ -5,12 +5,31 @@
 
 #include <mutex>
 
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
+
 namespace dem {
 namespace {
 
 std::atomic<int> g_open_watches{0};
 
 grpc::Status Refuse(grpc::StatusCode code, std::string message) { return {code, message}; }
+
+// INVALID_ARGUMENT with every field violation as a google.rpc.BadRequest in the status details,
+// which gRPC sends as the grpc-status-details-bin trailer.
+grpc::Status WithBadRequest(const Status& s) {
+  google::rpc::BadRequest bad;
+  for (const FieldViolation& v : s.violations()) {
+    google::rpc::BadRequest::FieldViolation* f = bad.add_field_violations();
+    f->set_field(v.field);
+    f->set_description(v.description);
+  }
+  google::rpc::Status details;
+  details.set_code(grpc::StatusCode::INVALID_ARGUMENT);
+  details.set_message(s.message());
+  details.add_details()->PackFrom(bad);
+  return {grpc::StatusCode::INVALID_ARGUMENT, s.message(), details.SerializeAsString()};
+}
 
 std::string Flatten(const grpc::ByteBuffer& bytes) {
   std::vector<grpc::Slice> slices;
@@ -167,7 +186,8 @@ grpc::Status ToGrpcStatus(const Status& s) {
   switch (s.code()) {
     case dem::StatusCode::kOk: return grpc::Status::OK;
     case dem::StatusCode::kInvalidArgument:
-      return Refuse(StatusCode::INVALID_ARGUMENT, s.message());
+      return s.violations().empty() ? Refuse(StatusCode::INVALID_ARGUMENT, s.message())
+                                    : WithBadRequest(s);
     case dem::StatusCode::kResourceExhausted:
       return Refuse(StatusCode::RESOURCE_EXHAUSTED, s.message());
     case dem::StatusCode::kNotFound: return Refuse(StatusCode::NOT_FOUND, s.message());

@@ -20,6 +20,7 @@
 #include "core/run/run_simulation.h"
 #include "server/failpoint.h"
 #include "server/job_checkpointer.h"
+#include "server/job_queue_entry.h"
 #include "server/job_runner.h"
 #include "server/provenance.h"
 #include "server/result_writer.h"
@@ -35,28 +36,14 @@ double UnixNow() {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
-struct JobQueue::Entry {
-  v1::Job job;
-  SimConfig config;
-  std::shared_ptr<EventLog> log;
-  std::atomic<bool> cancel_requested{false};
-};
-
-namespace {
-
 const Caller& LocalAdmin() {
   static const Caller caller{kLocalUser, true};
   return caller;
 }
 
-Status NoSuchJob(const std::string& id) { return NotFound("no job with id '" + id + "'"); }
+namespace {
 
-// Settling at its upper bound, then warm-up and window: what Progress.total_steps starts at.
-int64_t EstimatedSteps(const SimConfig& c) {
-  const double period = 60.0 / c.rpm;
-  const double t = c.settle_time + (c.warmup_revolutions + c.sample_revolutions) * period;
-  return static_cast<int64_t>(std::ceil(t / c.dt()));
-}
+Status NoSuchJob(const std::string& id) { return NotFound("no job with id '" + id + "'"); }
 
 }  // namespace
 
@@ -376,120 +363,6 @@ bool JobQueue::TakeCachedResult(Entry& entry, const Entry& twin) {
   return true;
 }
 
-StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, bool new_run) {
-  return Submit(spec, LocalAdmin(), SubmitOptions{new_run, ""});
-}
-
-StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller,
-                                   const SubmitOptions& options) {
-  if (options.request_id.size() > 128 ||
-      std::any_of(options.request_id.begin(), options.request_id.end(),
-                  [](char c) { return c < 0x21 || c > 0x7e; }))
-    return InvalidArgument("request_id must be at most 128 printable ASCII characters");
-  StatusOr<SimConfig> config = SpecToConfig(spec, options_.limits);
-  if (!config.ok()) return config.status();
-  auto entry = std::make_shared<Entry>();
-  entry->config = *config;
-  entry->log = std::make_shared<EventLog>(options_.events, 1, notifier_.get());
-  v1::Job& job = entry->job;
-  *job.mutable_spec() = spec;
-  job.set_state(v1::JOB_STATE_QUEUED);
-  job.set_created_unix_s(UnixNow());
-  job.set_owner(caller.user);
-  job.set_request_id(options.request_id);
-  job.set_particle_count(BedParticleCount(*config));
-  job.set_wall_particle_count(EstimatedWallParticleCount(*config));
-  job.set_estimated_particle_steps(job.particle_count() * EstimatedSteps(*config));
-  MemoryEstimateOptions memory;
-  memory.kept_frames = static_cast<int64_t>(options_.events.max_frames);
-  const JobMemoryEstimate estimate =
-      EstimateJobMemory(*config, job.particle_count(), job.wall_particle_count(), memory);
-  job.set_memory_estimate_bytes(estimate.total_bytes());
-  job.set_spec_sha256(Sha256::Hex(EffectiveSpecJson(spec, *config)));
-  std::lock_guard<std::mutex> lock(mu_);
-  if (shutting_down_) return Status(StatusCode::kUnavailable, "server is shutting down");
-  if (!options.request_id.empty()) {
-    for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
-      const v1::Job& earlier = it->second->job;
-      if (earlier.request_id() == options.request_id && earlier.owner() == caller.user)
-        return earlier;  // a retry: the job it created, whatever its spec
-    }
-  }
-  if (Status q = CheckQuotas(job, caller, estimate.Describe()); !q.ok()) return q;
-  v1::JobEvent ev;
-  ev.set_state(v1::JOB_STATE_QUEUED);
-  PushEvent(*entry, std::move(ev));  // before Insert, so the stored record counts this event
-  Status s = store_->Insert(&job);
-  if (!s.ok()) return s;
-  jobs_[JobNumber(job.id())] = entry;
-  if (!options.new_run) {
-    const Entry* twin = FindFinishedTwin(job.spec_sha256());
-    if (twin != nullptr && TakeCachedResult(*entry, *twin)) return job;
-  }
-  pending_.push_back(JobNumber(job.id()));
-  work_cv_.notify_one();
-  spdlog::info("job {} queued for {}: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(),
-               job.owner(), spec.fill(), spec.roughness(), spec.rpm(), spec.d(),
-               job.particle_count());
-  return job;
-}
-
-namespace {
-
-std::string Sci(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
-}
-
-std::string GiB(double bytes) { return Sci(bytes / double(1 << 30)) + " GiB"; }
-
-}  // namespace
-
-Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller,
-                             const std::string& memory_breakdown) const {
-  const QuotaOptions& q = options_.quotas;
-  const double steps = static_cast<double>(job.estimated_particle_steps());
-  if (q.max_job_particle_steps > 0 && steps > q.max_job_particle_steps) {
-    return ResourceExhausted("the job needs about " + Sci(steps) + " particle-steps (" +
-                             std::to_string(job.particle_count()) +
-                             " particles), above the limit per job of " +
-                             Sci(q.max_job_particle_steps) + " (demd --max-job-particle-steps)");
-  }
-  const double bytes = static_cast<double>(job.memory_estimate_bytes());
-  if (options_.max_job_memory_bytes > 0 && bytes > options_.max_job_memory_bytes) {
-    return ResourceExhausted(
-        "the job needs an estimated " + GiB(bytes) + " of memory, above the limit per job of " +
-        GiB(options_.max_job_memory_bytes) + " (demd --max-job-memory): " + memory_breakdown);
-  }
-  int queued = 0;
-  double day = 0.0;
-  const double since = UnixNow() - 86400.0;
-  for (const auto& [n, e] : jobs_) {
-    const v1::Job& j = e->job;
-    if (j.owner() != caller.user) continue;
-    if (j.state() == v1::JOB_STATE_QUEUED) ++queued;
-    if (j.created_unix_s() < since || !j.cached_from().empty()) continue;
-    // An ended job counts what it ran; a live or successful one its estimate.
-    const bool stopped = IsTerminal(j.state()) && j.state() != v1::JOB_STATE_SUCCEEDED;
-    day += stopped ? static_cast<double>(j.progress().step()) * j.particle_count()
-                   : static_cast<double>(j.estimated_particle_steps());
-  }
-  if (q.max_queued_per_user > 0 && queued >= q.max_queued_per_user) {
-    return ResourceExhausted("user " + caller.user + " has " + std::to_string(queued) +
-                             " jobs queued, the limit per user (demd --max-queued-per-user " +
-                             std::to_string(q.max_queued_per_user) + ")");
-  }
-  if (q.max_user_particle_steps_per_day > 0 && day + steps > q.max_user_particle_steps_per_day) {
-    return ResourceExhausted("user " + caller.user + " has submitted " + Sci(day) +
-                             " particle-steps in the last 24 h; this job's " + Sci(steps) +
-                             " more would pass the limit per user per day of " +
-                             Sci(q.max_user_particle_steps_per_day) +
-                             " (demd --max-user-particle-steps-per-day)");
-  }
-  return Status::Ok();
-}
-
 StatusOr<std::shared_ptr<JobQueue::Entry>> JobQueue::Find(const std::string& id,
                                                           const Caller& caller) const {
   auto it = jobs_.find(JobNumber(id));
@@ -538,6 +411,7 @@ StatusOr<JobQueue::ListPage> JobQueue::List(const v1::ListJobsRequest& req,
     const v1::Job& job = it->second->job;
     if (!owner.empty() && job.owner() != owner) continue;
     if (req.state() != v1::JOB_STATE_UNSPECIFIED && job.state() != req.state()) continue;
+    if (!req.sweep().empty() && job.sweep() != req.sweep()) continue;
     if (page.jobs.size() == limit) {
       page.next_page_token = page.jobs.back().id();
       break;

@@ -82,9 +82,15 @@ class JobQueue {
     bool new_run = false;
     // Idempotency key: the caller's earlier job with this key is returned instead.
     std::string request_id;
+    // Sweep label (Job.sweep), for ListJobsRequest.sweep.
+    std::string sweep;
   };
   StatusOr<v1::Job> Submit(const v1::JobSpec& spec, const Caller& caller,
                            const SubmitOptions& options);
+  // What Submit would queue, and its cost, without queuing it: the same validation and quotas,
+  // and an ETA from the throughput of the jobs this server ran.
+  StatusOr<v1::DryRun> DryRun(const v1::JobSpec& spec, const Caller& caller,
+                              const SubmitOptions& options) const;
   StatusOr<v1::Job> Submit(const v1::JobSpec& spec, bool new_run = false);
   StatusOr<v1::Job> Get(const std::string& id, const Caller& caller) const;
   StatusOr<v1::Job> Get(const std::string& id) const;
@@ -139,6 +145,22 @@ class JobQueue {
   // The next pending job whose owner is below max_running_per_user, removed from pending_; null
   // when none. Requires mu_.
   std::shared_ptr<Entry> TakeRunnable();
+  // A validated job, before it is queued or described.
+  struct Admission {
+    SimConfig config;
+    v1::Job job;  // state QUEUED, owner, counts, estimates, spec hash; no id yet
+    int64_t total_steps = 0;
+    std::string memory_breakdown;
+  };
+  // Validates the spec and the options (every bad field at once) and estimates the job.
+  StatusOr<Admission> Prepare(const v1::JobSpec& spec, const Caller& caller,
+                              const SubmitOptions& options) const;
+  struct Throughput {
+    double particle_steps_per_second = 0.0;
+    int jobs = 0;  // over how many jobs (0: none measured)
+  };
+  // Mean rate of the newest jobs that ran here, with `threads` threads if any did. Requires mu_.
+  Throughput MeasuredThroughput(int threads) const;
   // The entry of `id` if `caller` may see it. Requires mu_.
   StatusOr<std::shared_ptr<Entry>> Find(const std::string& id, const Caller& caller) const;
   // Quotas and the memory limit for a new job of `caller` (`memory_breakdown` names the terms of

@@ -10,6 +10,18 @@
 #include "core/scene/fidelity.h"
 
 namespace dem {
+
+Status InvalidSpec(std::vector<FieldViolation> violations) {
+  if (violations.empty()) return Status::Ok();
+  std::string message = violations.front().description;
+  if (violations.size() > 1) {
+    message = std::to_string(violations.size()) + " fields are invalid: ";
+    for (size_t i = 0; i < violations.size(); ++i)
+      message += (i ? "; " : "") + violations[i].description;
+  }
+  return InvalidArgument(std::move(message)).WithViolations(std::move(violations));
+}
+
 namespace {
 
 std::string Fmt(double v) {
@@ -33,26 +45,33 @@ struct Range {
   }
 };
 
+// Collects every violation, so that a spec with several bad fields is answered once with all of
+// them. A check that needs another field's value (a range in units of d, a list bounded by R) is
+// skipped while that field is itself bad: its violation is already reported and says what to fix.
 class Validator {
  public:
-  // Validates `value` against `range`; records the first failure only.
-  void Check(const char* field, double value, const Range& range) {
-    if (!status_.ok()) return;
+  void Check(const std::string& field, double value, const Range& range) {
     if (!std::isfinite(value)) {
-      status_ = InvalidArgument(std::string(field) + " must be a finite number (got " + Fmt(value) +
-                                "); allowed range " + range.Describe());
+      Fail(field, field + " must be a finite number (got " + Fmt(value) + "); allowed range " +
+                      range.Describe());
     } else if (!range.Contains(value)) {
-      status_ = InvalidArgument(std::string(field) + " = " + Fmt(value) +
-                                " is outside the allowed range " + range.Describe());
+      Fail(field, field + " = " + Fmt(value) + " is outside the allowed range " + range.Describe());
     }
   }
-  void Fail(std::string message) {
-    if (status_.ok()) status_ = InvalidArgument(std::move(message));
+  void Fail(std::string field, std::string message) {
+    violations_.push_back({std::move(field), std::move(message)});
   }
-  const Status& status() const { return status_; }
+  bool ok() const { return violations_.empty(); }
+  // No violation yet for `field` (or for an element of it, "field[i]").
+  bool Valid(const std::string& field) const {
+    for (const FieldViolation& f : violations_)
+      if (f.field == field || f.field.rfind(field + "[", 0) == 0) return false;
+    return true;
+  }
+  Status status() const { return InvalidSpec(violations_); }
 
  private:
-  Status status_;
+  std::vector<FieldViolation> violations_;
 };
 
 // Byte offset of the first C0, DEL or C1 (U+0080..U+009F) character, or -1.
@@ -74,14 +93,16 @@ constexpr int kMaxPlanes = 16;
 
 // outputs.trajectories ... outputs.band_slab_half_width, after tumbler_diameter, d and mean_fields.
 void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
-  if (!v.status().ok()) return;  // R may be unusable
+  // Lengths here are bounded by R and d: unchecked until those are valid.
+  if (!v.Valid("tumbler_diameter") || !v.Valid("d")) return;
   OutputConfig& out = c.outputs;
   const double r = c.tumbler_radius;
   const double scale = r / kPaperRadius;
   // Unset: on with the mean fields. Explicitly on without them: refused, not silently dropped.
   auto field_choice = [&](const char* field, bool has, bool value) {
     if (has && value && !out.mean_fields)
-      v.Fail(std::string(field) + " needs outputs.mean_fields: it is derived from the mean fields");
+      v.Fail(field,
+             std::string(field) + " needs outputs.mean_fields: it is derived from the mean fields");
     return has ? value : out.mean_fields;
   };
   out.trajectories = field_choice("outputs.trajectories", o.has_trajectories(), o.trajectories());
@@ -94,8 +115,9 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
   v.Check("outputs.trajectory_height", h, {0.0, 0.5 * r, true, false, "m (R / 2)"});
   out.trajectory_height = h;
   if (o.trajectory_seeds_x_size() > kMaxSeeds) {
-    v.Fail("outputs.trajectory_seeds_x has " + std::to_string(o.trajectory_seeds_x_size()) +
-           " entries; at most " + std::to_string(kMaxSeeds) + " are allowed");
+    v.Fail("outputs.trajectory_seeds_x",
+           "outputs.trajectory_seeds_x has " + std::to_string(o.trajectory_seeds_x_size()) +
+               " entries; at most " + std::to_string(kMaxSeeds) + " are allowed");
   }
   if (o.trajectory_seeds_x_size() == 0) {
     // A large trajectory_height leaves no room for the outer defaults: drop them, so that the
@@ -108,13 +130,14 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
     const double lim = r - h;
     for (int i = 0; i < o.trajectory_seeds_x_size(); ++i) {
       const std::string field = "outputs.trajectory_seeds_x[" + std::to_string(i) + "]";
-      v.Check(field.c_str(), o.trajectory_seeds_x(i),
+      v.Check(field, o.trajectory_seeds_x(i),
               {-lim, lim, true, true, "m (|x| < R - trajectory_height)"});
     }
   }
   if (o.topography_planes_y_size() > kMaxPlanes) {
-    v.Fail("outputs.topography_planes_y has " + std::to_string(o.topography_planes_y_size()) +
-           " entries; at most " + std::to_string(kMaxPlanes) + " are allowed");
+    v.Fail("outputs.topography_planes_y",
+           "outputs.topography_planes_y has " + std::to_string(o.topography_planes_y_size()) +
+               " entries; at most " + std::to_string(kMaxPlanes) + " are allowed");
   }
   if (o.topography_planes_y_size() == 0) {
     out.topography_planes_y = {0.035 * scale, 0.0, -0.035 * scale};
@@ -122,24 +145,24 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
     out.topography_planes_y.assign(o.topography_planes_y().begin(), o.topography_planes_y().end());
     for (int i = 0; i < o.topography_planes_y_size(); ++i) {
       const std::string field = "outputs.topography_planes_y[" + std::to_string(i) + "]";
-      v.Check(field.c_str(), o.topography_planes_y(i), {-r, r, true, true, "m (|y| < R)"});
+      v.Check(field, o.topography_planes_y(i), {-r, r, true, true, "m (|y| < R)"});
     }
   }
 
   // The band is shown after whole circulations timed by the measured recirculation time: asked for
   // without it, refused rather than silently dropped or silently turning recirculation on.
   if (o.has_band() && o.band() && !out.recirculation)
-    v.Fail(
-        "outputs.band needs outputs.recirculation: the band is shown after a whole number of "
-        "circulations, timed by the measured recirculation time");
+    v.Fail("outputs.band",
+           "outputs.band needs outputs.recirculation: the band is shown after a whole number of "
+           "circulations, timed by the measured recirculation time");
   out.band = o.has_band() ? o.band() : out.recirculation;
   const double x_min = o.has_band_x_min() ? o.band_x_min() : -0.04 * scale;
   const double x_max = o.has_band_x_max() ? o.band_x_max() : -0.03 * scale;
   v.Check("outputs.band_x_min", x_min, {-r, r, true, true, "m (|x| < R)"});
   v.Check("outputs.band_x_max", x_max, {-r, r, true, true, "m (|x| < R)"});
-  if (v.status().ok() && !(x_min < x_max))
-    v.Fail("outputs.band_x_min = " + Fmt(x_min) +
-           " m must be below outputs.band_x_max = " + Fmt(x_max) + " m");
+  if (v.Valid("outputs.band_x_min") && v.Valid("outputs.band_x_max") && !(x_min < x_max))
+    v.Fail("outputs.band_x_min", "outputs.band_x_min = " + Fmt(x_min) +
+                                     " m must be below outputs.band_x_max = " + Fmt(x_max) + " m");
   out.band_x_min = x_min;
   out.band_x_max = x_max;
   const double n = o.has_band_circulations() ? o.band_circulations() : 2;
@@ -196,8 +219,8 @@ FidelityPreset PresetOf(const v1::JobSpec& spec, Validator& v) {
     case v1::FIDELITY_BALANCED: return FidelityPreset::kBalanced;
     case v1::FIDELITY_FAST: return FidelityPreset::kFast;
     default:
-      v.Fail("fidelity = " + std::to_string(static_cast<int>(spec.fidelity())) +
-             " is not one of REFERENCE (1), BALANCED (2), FAST (3)");
+      v.Fail("fidelity", "fidelity = " + std::to_string(static_cast<int>(spec.fidelity())) +
+                             " is not one of REFERENCE (1), BALANCED (2), FAST (3)");
       return FidelityPreset::kReference;
   }
 }
@@ -224,7 +247,7 @@ void NumericsAndMaterial(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
                               0.05, {0.0, 0.2});
   // A preset's collision time is capped at the scene's stable limit (core/scene/fidelity.h); an
   // explicit collision_time is taken as given and checked later.
-  if (!spec.has_collision_time() && v.status().ok())
+  if (!spec.has_collision_time() && v.ok())
     c.collision_time = PresetSetting(preset, c).collision_time;
 }
 
@@ -242,7 +265,7 @@ void Outputs(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   const v1::OutputSpec& o = spec.outputs();
   c.outputs.final_particles = o.has_final_particles() ? o.final_particles() : true;
   c.outputs.mean_fields = o.has_mean_fields() ? o.mean_fields() : true;
-  if (v.status().ok()) {
+  if (v.Valid("d")) {
     const double lo = 0.5 * c.d;
     c.outputs.grid_cell = Optional(v, "outputs.grid_cell", o.has_grid_cell(), o.grid_cell(),
                                    std::clamp(2.0 * c.d, lo, 0.02), {lo, 0.02, false, false, "m"});
@@ -254,35 +277,37 @@ void Outputs(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
 
 // What the ranges alone do not catch: numerics refused here with the nearest stable setting,
 // rather than queued to be stopped by a guard (core/scene/fidelity.h); geometry; the job's size.
-Status CheckDerived(const SimConfig& c, const ServerLimits& limits) {
+// Run once every field is in range (they need all of them).
+void CheckDerived(const SimConfig& c, const ServerLimits& limits, Validator& v) {
   if (limits.check_fidelity) {
-    if (Status f = CheckFidelity(c); !f.ok()) return f;
+    // CheckFidelity's messages begin with the field they are about (dt_fraction, collision_time).
+    if (Status f = CheckFidelity(c); !f.ok())
+      v.Fail(f.message().substr(0, f.message().find(' ')), f.message());
   }
   if (c.d > 0.25 * c.tumbler_radius) {
-    return InvalidArgument("d = " + Fmt(c.d) +
-                           " m is too large for tumbler_diameter = " + Fmt(2 * c.tumbler_radius) +
-                           " m: d must be at most tumbler_diameter / 8");
+    v.Fail("d", "d = " + Fmt(c.d) + " m is too large for tumbler_diameter = " +
+                    Fmt(2 * c.tumbler_radius) + " m: d must be at most tumbler_diameter / 8");
+    return;  // the counts below assume a bed that fits
   }
   const int64_t n = BedParticleCount(c);
   if (n < 1) {
-    return InvalidArgument("fill = " + Fmt(c.fill) + " gives no particle for d = " + Fmt(c.d) +
-                           " m; raise fill or lower d");
+    v.Fail("fill", "fill = " + Fmt(c.fill) + " gives no particle for d = " + Fmt(c.d) +
+                       " m; raise fill or lower d");
   }
   if (n > limits.max_bed_particles) {
-    return InvalidArgument("particle count " + std::to_string(n) +
-                           " (from fill, d, tumbler_diameter, packing) is above this server's "
-                           "limit of " +
-                           std::to_string(limits.max_bed_particles) +
-                           " (demd --max-particles); lower fill or raise d");
+    v.Fail("fill", "particle count " + std::to_string(n) +
+                       " (from fill, d, tumbler_diameter, packing) is above this server's "
+                       "limit of " +
+                       std::to_string(limits.max_bed_particles) +
+                       " (demd --max-particles); lower fill or raise d");
   }
   const int64_t nw = EstimatedWallParticleCount(c);
   if (nw > limits.max_wall_particles) {
-    return InvalidArgument("wall particle count about " + std::to_string(nw) + " (from roughness " +
-                           Fmt(c.roughness) + " m) is above this server's limit of " +
-                           std::to_string(limits.max_wall_particles) +
-                           " (demd --max-wall-particles); raise roughness");
+    v.Fail("roughness", "wall particle count about " + std::to_string(nw) + " (from roughness " +
+                            Fmt(c.roughness) + " m) is above this server's limit of " +
+                            std::to_string(limits.max_wall_particles) +
+                            " (demd --max-wall-particles); raise roughness");
   }
-  return Status::Ok();
 }
 
 }  // namespace
@@ -297,13 +322,14 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
   Threads(spec, limits, v, c);
   Outputs(spec, v, c);
   if (spec.name().size() > 200)
-    v.Fail("name is " + std::to_string(spec.name().size()) +
-           " characters long; at most 200 are allowed");
+    v.Fail("name", "name is " + std::to_string(spec.name().size()) +
+                       " characters long; at most 200 are allowed");
   if (const int at = FirstControlCharacter(spec.name()); at >= 0)
-    v.Fail("name has a control character at byte " + std::to_string(at) +
-           " (terminal escapes are refused); allowed: printable UTF-8");
-  if (!v.status().ok()) return v.status();
-  if (Status s = CheckDerived(c, limits); !s.ok()) return s;
+    v.Fail("name", "name has a control character at byte " + std::to_string(at) +
+                       " (terminal escapes are refused); allowed: printable UTF-8");
+  if (!v.ok()) return v.status();
+  CheckDerived(c, limits, v);
+  if (!v.ok()) return v.status();
   return c;
 }
 

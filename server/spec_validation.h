@@ -1,9 +1,11 @@
 // The boundary between the wire and the engine: a dem.v1.JobSpec becomes a dem::SimConfig here and
-// nowhere else. Every range the proto documents is checked once, and the first violation is
-// reported as INVALID_ARGUMENT naming the field, its value and the allowed range.
+// nowhere else. Every range the proto documents is checked once, and every violation is reported
+// at once as INVALID_ARGUMENT: each names the field, its value and the allowed range, in the
+// message and as Status::violations() (google.rpc.BadRequest on the wire).
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "common/status.h"
 #include "core/scene/sim_config.h"
@@ -19,6 +21,10 @@ struct ServerLimits {
   // only for `demd run --unchecked-fidelity`, the stability sweep's way to find that region.
   bool check_fidelity = true;
 };
+
+// INVALID_ARGUMENT carrying `violations`: the message is the one description, or "N fields are
+// invalid: " and all of them; OK when there is none.
+Status InvalidSpec(std::vector<FieldViolation> violations);
 
 StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits);
 

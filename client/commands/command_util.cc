@@ -9,6 +9,9 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
+
 namespace dem::client {
 
 using dem::v1::Job;
@@ -51,9 +54,9 @@ int FailStatus(Context& ctx, std::string_view action, const grpc::Status& status
               ExitCodeForStatus(status));
 }
 
-std::string ToJson(const google::protobuf::Message& message) {
+std::string ToJson(const google::protobuf::Message& message, bool one_line) {
   google::protobuf::util::JsonPrintOptions options;
-  options.add_whitespace = true;
+  options.add_whitespace = !one_line;
   // Protobuf 26 renamed the option and later releases dropped the old name; Debian 12 has 3.21.
 #if defined(GOOGLE_PROTOBUF_VERSION) && GOOGLE_PROTOBUF_VERSION >= 5026000
   options.always_print_fields_with_no_presence = true;
@@ -135,6 +138,7 @@ std::string ExitCodeHelp() {
          "  7  local I/O error writing the fetch output; plot could not run its script or draw\n"
          "  8  any other server error (INTERNAL, UNIMPLEMENTED, ...)\n"
          "  9  not authenticated (UNAUTHENTICATED: no or unknown --token) or not allowed\n"
+         " 10  wait: the job had not ended within its --timeout\n"
          "Errors are printed on stderr as 'demctl: <message>'.\n"
          "The server address is --server, else $DEMCTL_SERVER, else 127.0.0.1:50051; the token\n"
          "--token, else $DEMCTL_TOKEN, else the first line of --token-file / $DEMCTL_TOKEN_FILE;\n"
@@ -157,7 +161,27 @@ int ExitCodeForStatus(const grpc::Status& status) {
   }
 }
 
+std::vector<std::pair<std::string, std::string>> FieldViolations(const grpc::Status& status) {
+  std::vector<std::pair<std::string, std::string>> out;
+  google::rpc::Status details;
+  if (status.error_details().empty() || !details.ParseFromString(status.error_details()))
+    return out;
+  for (const google::protobuf::Any& any : details.details()) {
+    google::rpc::BadRequest bad;
+    if (!any.UnpackTo(&bad)) continue;
+    for (const auto& v : bad.field_violations()) out.emplace_back(v.field(), v.description());
+  }
+  return out;
+}
+
 std::string DescribeStatus(const grpc::Status& status, std::string_view server, double timeout_s) {
+  // Several bad fields: one per line, from the status details, rather than the joined message.
+  if (const auto violations = FieldViolations(status); violations.size() > 1) {
+    std::string s =
+        "invalid argument: " + std::to_string(violations.size()) + " fields are invalid:";
+    for (const auto& [field, description] : violations) s += "\n  " + description;
+    return s;
+  }
   const std::string& m = status.error_message();
   const auto with = [&m](const char* what) {
     return m.empty() ? std::string(what) : std::string(what) + ": " + m;

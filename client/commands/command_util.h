@@ -24,8 +24,9 @@ bool IsRenewal(const grpc::Status& status);
 int Fail(Context& ctx, std::string_view message, int code);
 // Fail with the described status and its exit code.
 int FailStatus(Context& ctx, std::string_view action, const grpc::Status& status);
-// The message in protobuf JSON, every field printed, field names as in dem.proto.
-std::string ToJson(const google::protobuf::Message& message);
+// The message in protobuf JSON, every field printed, field names as in dem.proto; indented over
+// several lines, or on one line without a newline (NDJSON).
+std::string ToJson(const google::protobuf::Message& message, bool one_line = false);
 
 // A stream broken by the connection or by the server going away: worth resuming. demd ends open
 // streams with CANCELLED when it shuts down; we never cancel our own calls before reading ends.
@@ -39,6 +40,12 @@ std::chrono::milliseconds Backoff(const Context& ctx, int attempt);
 grpc::Status GetJob(Context& ctx, const std::string& id, dem::v1::Job* job, bool wait_for_server);
 // The error of a resume that found no server within reconnect_window_s.
 int FailReconnect(Context& ctx, const std::string& action, const grpc::Status& status);
+
+// SubmitJob, retried with the same request_id after UNAVAILABLE (up to ctx.max_reconnects).
+grpc::Status SubmitWithRetry(Context& ctx, const dem::v1::SubmitJobRequest& request,
+                             dem::v1::SubmitJobResponse* response);
+// "demctl-" and 32 random hex digits.
+std::string RandomRequestId();
 
 std::string StateLine(dem::v1::JobState state);
 // Exit code and stderr message for a job that reached `state`.

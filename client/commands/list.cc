@@ -23,6 +23,7 @@ int RunList(Context& ctx, const ListOptions& options) {
     request.set_state(*state);
   }
   request.set_owner(options.owner);
+  request.set_sweep(options.sweep);
   // Page by page (at most 1000 jobs each, far below the message limit) until `limit`.
   dem::v1::ListJobsResponse response;
   const size_t limit = options.limit > 0 ? static_cast<size_t>(options.limit) : SIZE_MAX;

@@ -3,9 +3,11 @@
 
 #include <cerrno>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <tuple>
 #include <utility>
 
 #include <google/protobuf/util/json_util.h>
@@ -21,6 +23,46 @@ template <typename Setter>
 void SetNumber(const std::optional<std::string>& text, std::string_view flag, Dimension dimension,
                Setter&& set) {
   if (text) set(ParseQuantity(*text, dimension, flag));
+}
+
+std::vector<std::string> Split(const std::string& text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  for (size_t comma; (comma = text.find(',', start)) != std::string::npos; start = comma + 1)
+    out.push_back(text.substr(start, comma - start));
+  out.push_back(text.substr(start));
+  return out;
+}
+
+// A comma-separated list of lengths into `add` (throws UsageError naming the flag and item).
+template <typename Add>
+void SetLengths(const std::optional<std::string>& text, const std::string& flag, Add&& add) {
+  if (!text) return;
+  for (const std::string& item : Split(*text)) add(ParseQuantity(item, Dimension::kLength, flag));
+}
+
+void SetObservables(const SpecFlags& f, dem::v1::OutputSpec& o) {
+  using D = Dimension;
+  if (f.trajectories) o.set_trajectories(*f.trajectories);
+  if (f.topography) o.set_topography(*f.topography);
+  if (f.wall_profiles) o.set_wall_profiles(*f.wall_profiles);
+  if (f.recirculation) o.set_recirculation(*f.recirculation);
+  if (f.band) o.set_band(*f.band);
+  if (f.trajectory_seeds_x) o.clear_trajectory_seeds_x();
+  SetLengths(f.trajectory_seeds_x, "--trajectory-seeds-x",
+             [&](double v) { o.add_trajectory_seeds_x(v); });
+  if (f.topography_planes_y) o.clear_topography_planes_y();
+  SetLengths(f.topography_planes_y, "--topography-planes-y",
+             [&](double v) { o.add_topography_planes_y(v); });
+  SetNumber(f.trajectory_height, "--trajectory-height", D::kLength,
+            [&](double v) { o.set_trajectory_height(v); });
+  SetNumber(f.band_x_min, "--band-x-min", D::kLength, [&](double v) { o.set_band_x_min(v); });
+  SetNumber(f.band_x_max, "--band-x-max", D::kLength, [&](double v) { o.set_band_x_max(v); });
+  SetNumber(f.band_slab_half_width, "--band-slab-half-width", D::kLength,
+            [&](double v) { o.set_band_slab_half_width(v); });
+  if (f.band_circulations)
+    o.set_band_circulations(static_cast<std::uint32_t>(
+        ParseUnsigned(*f.band_circulations, "--band-circulations", 100)));
 }
 
 }  // namespace
@@ -111,7 +153,31 @@ JobSpec BuildSpec(const SpecFlags& f, std::istream* stdin_stream) {
             [&](double v) { spec.mutable_outputs()->set_frame_interval(v); });
   if (f.final_particles) spec.mutable_outputs()->set_final_particles(*f.final_particles);
   if (f.mean_fields) spec.mutable_outputs()->set_mean_fields(*f.mean_fields);
+  SetObservables(f, *spec.mutable_outputs());
   return spec;
+}
+
+std::vector<std::string> UnitSlipHints(const SpecFlags& f) {
+  // Flag, value, above which metres are implausible, and the unit meant.
+  const std::tuple<const char*, const std::optional<std::string>&, double, const char*> lengths[] =
+      {{"--d", f.d, 0.05, "mm"},
+       {"--roughness", f.roughness, 0.05, "mm"},
+       {"--grid-cell", f.grid_cell, 0.05, "mm"},
+       {"--trajectory-height", f.trajectory_height, 0.05, "mm"},
+       {"--tumbler-diameter", f.tumbler_diameter, 1.0, "cm"}};
+  std::vector<std::string> hints;
+  for (const auto& [flag, text, above, unit] : lengths) {
+    if (!text || text->empty()) continue;
+    for (const std::string& item : Split(*text)) {
+      if (item.find_first_not_of("0123456789.+-eE") != std::string::npos) continue;  // has a unit
+      char* end = nullptr;
+      const double v = std::strtod(item.c_str(), &end);
+      if (end == item.c_str() || *end != '\0' || !(v > above)) continue;
+      hints.push_back(std::string(flag) + " " + item + " has no unit, so it is " + item +
+                      " m: did you mean " + item + unit + "?");
+    }
+  }
+  return hints;
 }
 
 }  // namespace dem::client

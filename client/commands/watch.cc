@@ -15,12 +15,19 @@ using dem::v1::Job;
 using dem::v1::JobState;
 
 // Draws watch output: on a TTY one progress line redrawn in place, other lines printed above it;
-// otherwise every event is its own line.
+// otherwise every event is its own line. With ctx.ndjson, only each JobEvent as one JSON line.
 class EventPrinter {
  public:
   explicit EventPrinter(Context& ctx) : ctx_(ctx) {}
 
+  void Json(const dem::v1::JobEvent& event) {
+    if (!ctx_.ndjson) return;
+    ctx_.out << ToJson(event, /*one_line=*/true) << "\n";
+    ctx_.out.flush();
+  }
+
   void Progress(const dem::v1::Progress& progress) {
+    if (ctx_.ndjson) return;
     if (!ctx_.out_is_tty) {
       ctx_.out << FormatProgressLine(progress) << "\n";
       ctx_.out.flush();
@@ -33,6 +40,7 @@ class EventPrinter {
 
   // A line that stays (state change, frame): printed above the live progress line.
   void Line(const std::string& text) {
+    if (ctx_.ndjson) return;
     if (ctx_.out_is_tty && !line_.empty()) {
       ctx_.out << "\r\x1b[K" << text << "\n" << line_;
     } else {
@@ -95,6 +103,7 @@ int RunWatch(Context& ctx, const std::string& id, std::uint64_t from_seq) {
     while (reader->Read(&event)) {
       failures = 0;
       if (event.seq() > 0) next_seq = event.seq() + 1;
+      printer.Json(event);
       switch (event.kind_case()) {
         case dem::v1::JobEvent::kProgress: printer.Progress(event.progress()); break;
         case dem::v1::JobEvent::kFrame: printer.Line(FormatFrameLine(event.frame())); break;

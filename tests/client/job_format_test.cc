@@ -139,15 +139,28 @@ TEST(JobFormat, TableAlignsColumns) {
   jobs[0].mutable_progress()->set_total_steps(1000);
   jobs[0].set_particle_count(12345);
   jobs[0].mutable_spec()->set_name("long run");
+  jobs[0].mutable_spec()->set_fill(0.3);
+  jobs[0].mutable_spec()->set_rpm(15);
+  jobs[0].mutable_spec()->set_d(0.002);
+  jobs[0].mutable_spec()->set_roughness(0.0025);
+  jobs[0].mutable_spec()->set_fidelity(dem::v1::FIDELITY_FAST);
+  jobs[0].set_sweep("walls");
   jobs[0].set_created_unix_s(1700000000);
   jobs[1].set_id("j-000001");
   jobs[1].set_state(dem::v1::JOB_STATE_QUEUED);
   jobs[1].set_particle_count(7);
+  jobs[1].mutable_spec()->set_fill(0.2);
+  jobs[1].mutable_spec()->set_rpm(2.5);
+  jobs[1].mutable_spec()->set_d(0.004);
   jobs[1].set_created_unix_s(1700000000);
-  EXPECT_EQ(FormatJobTable(jobs, /*utc=*/true),
-            "ID        STATE    PROGRESS  PARTICLES  NAME      CREATED\n"
-            "j-000002  running  42%       12345      long run  2023-11-14 22:13:20Z\n"
-            "j-000001  queued   -         7          -         2023-11-14 22:13:20Z\n");
+  EXPECT_EQ(
+      FormatJobTable(jobs, /*utc=*/true),
+      "ID        STATE    PROGRESS  FILL  RPM  D_MM  WALL         FIDELITY   PARTICLES  SWEEP  "
+      "NAME      CREATED\n"
+      "j-000002  running  42%       0.3   15   2     rough 2.5mm  fast       12345      walls  "
+      "long run  2023-11-14 22:13:20Z\n"
+      "j-000001  queued   -         0.2   2.5  4     smooth       reference  7          -      "
+      "-         2023-11-14 22:13:20Z\n");
 }
 
 }  // namespace
