@@ -1,23 +1,20 @@
-"""Status details and retries, against a stand-in DemService in this process (a real gRPC server on
-loopback) that answers what demd may: google.rpc.BadRequest details, UNAVAILABLE once."""
+"""Faults demd does not produce on demand, against a stand-in DemService in this process (a real
+gRPC server on loopback): UNAVAILABLE once, and a server older than validate_only. The real
+server's BadRequest details are tested in test_sweep.py."""
 import socket
 from concurrent import futures
 
 import grpc
 import pytest
-from google.protobuf import any_pb2
 
 import tumbler_dem
 from tumbler_dem import dem_pb2
-from tumbler_dem._proto import error_details_pb2, status_pb2
 from tumbler_dem._proto.dem.v1 import dem_pb2_grpc as stubs
-
-VIOLATIONS = [("fill", "fill = 5 is outside (0, 0.7]"), ("outputs.grid_cell", "must be > 0")]
 
 
 class StandIn(stubs.DemServiceServicer):
     """SubmitJob: UNAVAILABLE on the first call of a request_id starting with "flaky", then the
-    job; INVALID_ARGUMENT with BadRequest details for a spec with fill > 1; else the job queued,
+    job; else the job queued,
     whatever the request asks (as a server older than validate_only). CancelJob: cancelled."""
 
     def __init__(self):
@@ -32,18 +29,6 @@ class StandIn(stubs.DemServiceServicer):
         self.request_ids.append(request.request_id)
         if request.request_id.startswith("flaky") and len(self.request_ids) == 1:
             context.abort(grpc.StatusCode.UNAVAILABLE, "connection reset")
-        if request.spec.fill > 1:
-            bad = error_details_pb2.BadRequest(field_violations=[
-                error_details_pb2.BadRequest.FieldViolation(field=f, description=d)
-                for f, d in VIOLATIONS])
-            status = status_pb2.Status(code=grpc.StatusCode.INVALID_ARGUMENT.value[0],
-                                       message="2 fields refused", details=[
-                                           any_pb2.Any(type_url="type.googleapis.com/"
-                                                       "google.rpc.BadRequest",
-                                                       value=bad.SerializeToString())])
-            context.set_trailing_metadata((("grpc-status-details-bin",
-                                            status.SerializeToString()),))
-            context.abort(grpc.StatusCode.INVALID_ARGUMENT, "2 fields refused")
         job = dem_pb2.Job(id="j-000001", request_id=request.request_id,
                           state=dem_pb2.JOB_STATE_QUEUED)
         return dem_pb2.SubmitJobResponse(job=job)
@@ -58,18 +43,6 @@ def stand_in():
     server.start()
     yield servicer, f"127.0.0.1:{port}"
     server.stop(0)
-
-
-def test_bad_request_details_become_field_violations(stand_in):
-    _, address = stand_in
-    with tumbler_dem.Client(address, token="") as client:
-        with pytest.raises(tumbler_dem.InvalidArgumentError) as err:
-            client.submit(fill=5, rpm=15, d=0.004)
-    e = err.value
-    assert e.field_violations == VIOLATIONS
-    assert str(e) == ("INVALID_ARGUMENT: 2 fields refused\n"
-                      "  fill: fill = 5 is outside (0, 0.7]\n"
-                      "  outputs.grid_cell: must be > 0")
 
 
 def test_submit_is_retried_on_unavailable_with_the_same_request_id(stand_in):

@@ -1,5 +1,4 @@
-"""Dry runs and sweeps: skipped until proto/dem/v1/dem.proto has SubmitJobRequest.validate_only
-and .sweep, Job.sweep and ListJobsRequest.sweep (the server side is being added)."""
+"""Dry runs and sweeps against a real demd (SubmitJobRequest.validate_only and .sweep)."""
 import pytest
 
 import tumbler_dem
@@ -7,38 +6,38 @@ from tumbler_dem import dem_pb2
 from conftest import tiny_spec
 
 
-def has_fields(message, *names):
-    return all(hasattr(message, n) for n in names)
-
-
-needs_dry_run = pytest.mark.skipif(
-    not has_fields(dem_pb2.SubmitJobRequest(), "validate_only")
-    or not has_fields(dem_pb2.SubmitJobResponse(), "dry_run"),
-    reason="dem.proto has no SubmitJobRequest.validate_only / SubmitJobResponse.dry_run yet")
-needs_sweep = pytest.mark.skipif(
-    not has_fields(dem_pb2.SubmitJobRequest(), "sweep") or not has_fields(dem_pb2.Job(), "sweep")
-    or not has_fields(dem_pb2.ListJobsRequest(), "sweep"),
-    reason="dem.proto has no SubmitJobRequest.sweep / Job.sweep / ListJobsRequest.sweep yet")
-
-
-@needs_dry_run
-def test_dry_run_queues_nothing(client):
+def test_dry_run_queues_nothing_and_matches_the_real_submission(client):
     before = [j.id for j in client.list()]
     dry = client.dry_run(**tiny_spec(name="dry"))
     assert isinstance(dry, dem_pb2.DryRun)
-    assert dry.ByteSize() > 0
+    assert dry.particle_count > 0 and dry.total_steps > 0
+    assert dry.estimated_particle_steps == dry.particle_count * dry.total_steps
+    assert dry.effective_spec.HasField("density"), "defaults are filled in"
     assert [j.id for j in client.list()] == before
-    with pytest.raises(tumbler_dem.InvalidArgumentError, match="fill"):
-        client.dry_run(**tiny_spec(fill=5.0))
+    with pytest.raises(tumbler_dem.InvalidArgumentError, match="nothing queued.*fill = 0.9"):
+        client.sweep("bad", tiny_spec(), fill=[0.05, 0.9])
+    assert [j.id for j in client.list()] == before
+    job = client.submit(**tiny_spec(name="dry"))
+    assert job.particle_count == dry.particle_count
+    assert job.memory_estimate_bytes == dry.memory_estimate_bytes
+    job.cancel()
 
 
-@needs_sweep
-def test_sweep_submits_the_cartesian_product(client):
+def test_every_bad_field_at_once(client):
+    with pytest.raises(tumbler_dem.InvalidArgumentError) as err:
+        client.dry_run(**tiny_spec(fill=5.0, rpm=500.0))
+    assert [f for f, _ in err.value.field_violations] == ["fill", "rpm"]
+    assert "rpm = 500 is outside the allowed range [0.5, 60] rpm" in str(err.value)
+
+
+def test_sweep_submits_the_cartesian_product_once(client):
     jobs = client.sweep("py-sweep", tiny_spec(), seed=[1, 2], rpm=[30, 60])
     specs = [(j.spec.seed, j.spec.rpm) for j in jobs]
     assert specs == [(1, 30), (1, 60), (2, 30), (2, 60)]
     assert all(j.sweep == "py-sweep" for j in jobs)
     assert {j.id for j in client.list(sweep="py-sweep")} == {j.id for j in jobs}
+    again = client.sweep("py-sweep", tiny_spec(), seed=[1, 2], rpm=[30, 60])
+    assert [j.id for j in again] == [j.id for j in jobs], "a rerun queues nothing new"
     for j in jobs:  # their runs prove nothing more
         try:
             j.cancel()
@@ -52,4 +51,7 @@ def test_sweep_checks_every_spec_before_submitting(client):
         client.sweep("bad", tiny_spec(), seed=[1, 2], speed=[1])
     with pytest.raises(tumbler_dem.SpecError, match="rpm must be a list"):
         client.sweep("bad", tiny_spec(), rpm=15)
+    assert [j.id for j in client.list()] == before
+    with pytest.raises(tumbler_dem.InvalidArgumentError, match="nothing queued.*fill = 0.9"):
+        client.sweep("bad", tiny_spec(), fill=[0.05, 0.9])
     assert [j.id for j in client.list()] == before

@@ -188,13 +188,27 @@ class Client:
         keys = list(lists)
         specs = [build_spec(**{**base_spec, **dict(zip(keys, combo))})
                  for combo in itertools.product(*(list(lists[k]) for k in keys))]
-        jobs = []
+        requests = []
         for spec in specs:
-            request = dem_pb2.SubmitJobRequest(spec=spec, request_id=_request_id())
+            # Same sweep name and spec, same request_id (as demctl sweep): running the sweep again
+            # after an interruption returns the jobs already queued instead of queuing them twice.
+            digest = hashlib.sha256(spec.SerializeToString(deterministic=True)).hexdigest()[:32]
+            request = dem_pb2.SubmitJobRequest(spec=spec, request_id=f"{name}-{digest}")
             _require_field(request, "sweep")
             request.sweep = name
-            jobs.append(Job(self, self._submit(request).job))
-        return jobs
+            requests.append(request)
+        # The server checks every spec (validate_only, quotas included) before the first is
+        # queued, so that a combination out of range queues nothing.
+        for request, combo in zip(requests, itertools.product(*(list(lists[k]) for k in keys))):
+            check = dem_pb2.SubmitJobRequest()
+            check.CopyFrom(request)
+            check.validate_only = True
+            try:
+                self._submit(check)
+            except DemError as e:
+                e.message = f"sweep {name!r} ({dict(zip(keys, combo))}), nothing queued: {e.message}"
+                raise
+        return [Job(self, self._submit(request).job) for request in requests]
 
     def _submit(self, request) -> dem_pb2.SubmitJobResponse:
         # A reply lost to a broken connection is retried with the same request_id.

@@ -34,10 +34,12 @@ class DemError(Exception):
         super().__init__(str(self))
 
     def __str__(self):
-        text = f"{self.code.name}: {self.message}"
-        for field, description in self.field_violations:
-            text += f"\n  {field}: {description}"
-        return text
+        # Several violations: one per line, as demctl prints them (each description names its
+        # field); the message joins the same ones on a single line.
+        if len(self.field_violations) > 1:
+            return f"{self.code.name}: {len(self.field_violations)} fields are invalid:" + "".join(
+                f"\n  {description}" for _, description in self.field_violations)
+        return f"{self.code.name}: {self.message}"
 
 
 class InvalidArgumentError(DemError):
