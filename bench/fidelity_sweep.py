@@ -96,11 +96,12 @@ def observables(path):
         o["particle_steps_per_second"] = float(s["particle_steps_per_second"])
         o["wall_time_s"] = float(s["wall_time_s"])
         o["displacement_m"] = o["drift_m"] = float("nan")
-        for k in f.get("trajectories", {}):
-            t = f["trajectories"][k].attrs
-            if abs(float(t["start"][0]) + 0.03) < 1e-9:
-                o["displacement_m"] = float(t["displacement_m"])
-                o["drift_m"] = float(t["drift_m"])
+        if "trajectories" in f:  # one row per seed (docs/hdf5_layout.md)
+            t = f["trajectories"]
+            for k, start in enumerate(t["start"][...]):
+                if abs(float(start[0]) + 0.03) < 1e-9:
+                    o["displacement_m"] = float(t["displacement"][k])
+                    o["drift_m"] = float(t["drift"][k])
         v = f["fields/velocity"][...]
         c = f["fields/compacity"][...]
         origin = np.array(f["fields"].attrs["origin"], float)

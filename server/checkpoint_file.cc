@@ -177,7 +177,8 @@ Status WriteHeader(hid_t file, const CheckpointHeader& h) {
   WriteStringAttribute(g, "written_utc", h.written_utc);
   WriteStringAttribute(g, "bed_key", h.bed_key);
   H5Gclose(g);
-  if (!WriteProvenance(file, h.provenance)) return Internal("cannot create /provenance");
+  if (!WriteProvenance(file, h.provenance, ProvenanceStrings::kFixedSize))
+    return Internal("cannot create /provenance");
   return Status::Ok();
 }
 

@@ -22,7 +22,7 @@
 #include "server/job_checkpointer.h"
 #include "server/job_runner.h"
 #include "server/provenance.h"
-#include "server/result_writer.h"
+#include "server/xdmf.h"
 
 namespace dem {
 
@@ -351,15 +351,19 @@ const JobQueue::Entry* JobQueue::FindFinishedTwin(const std::string& spec_sha256
 bool JobQueue::TakeCachedResult(Entry& entry, const Entry& twin) {
   namespace fs = std::filesystem;
   const std::string id = entry.job.id(), from = twin.job.id();
-  for (auto [src, dst] : {std::pair{ResultPath(from), ResultPath(id)},
-                          std::pair{XdmfPathFor(ResultPath(from)), XdmfPathFor(ResultPath(id))}}) {
-    std::error_code ec;
-    if (!fs::exists(src, ec)) continue;
-    // A link, never a copy: this runs on a gRPC thread under mu_.
-    fs::create_hard_link(src, dst, ec);
-    if (ec) {
-      spdlog::warn("job {}: cannot reuse the result of {} ({}); running it", id, from,
-                   ec.message());
+  std::error_code ec;
+  // A link, never a copy: this runs on a gRPC thread under mu_.
+  fs::create_hard_link(ResultPath(from), ResultPath(id), ec);
+  if (ec) {
+    spdlog::warn("job {}: cannot reuse the result of {} ({}); running it", id, from, ec.message());
+    return false;
+  }
+  // The view names its .h5 by file name: this job's own, a few kilobytes written anew.
+  if (StatusOr<std::string> view = ReadXdmfFile(XdmfPathFor(ResultPath(from))); view.ok()) {
+    const std::string name = fs::path(ResultPath(id)).filename().string();
+    if (Status s = WriteXdmfFile(XdmfPathFor(ResultPath(id)), WithHdf5FileName(*view, name));
+        !s.ok()) {
+      spdlog::warn("job {}: cannot reuse the result of {} ({}); running it", id, from, s.message());
       return false;
     }
   }

@@ -59,23 +59,25 @@ Provenance MakeProvenance(const std::string& job_id, const v1::JobSpec& spec,
   return p;
 }
 
-bool WriteProvenance(int64_t file, const Provenance& p) {
+bool WriteProvenance(int64_t file, const Provenance& p, ProvenanceStrings strings) {
   const hid_t g = H5Gcreate2(file, "provenance", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   if (g < 0) return false;
-  WriteStringAttribute(g, "demd_version", std::string(ProjectVersion()));
-  WriteStringAttribute(g, "git_commit", std::string(GitCommit()));
-  WriteStringAttribute(g, "compiler", std::string(Compiler()));
-  WriteStringAttribute(g, "isa_level", std::string(IsaLevel()));
-  WriteStringAttribute(g, "build_type", std::string(BuildType()));
-  WriteStringAttribute(g, "engine_build", EngineBuildId());
-  WriteStringAttribute(g, "host", p.host);
+  const auto text =
+      strings == ProvenanceStrings::kVariableUtf8 ? WriteUtf8Attribute : WriteStringAttribute;
+  text(g, "demd_version", std::string(ProjectVersion()));
+  text(g, "git_commit", std::string(GitCommit()));
+  text(g, "compiler", std::string(Compiler()));
+  text(g, "isa_level", std::string(IsaLevel()));
+  text(g, "build_type", std::string(BuildType()));
+  text(g, "engine_build", EngineBuildId());
+  text(g, "host", p.host);
   WriteInt64Attribute(g, "threads", p.threads);
-  WriteStringAttribute(g, "start_utc", p.start_utc);
-  WriteStringAttribute(g, "end_utc", p.end_utc);
-  WriteStringAttribute(g, "job_id", p.job_id);
-  WriteStringAttribute(g, "spec_json", p.spec_json);
-  WriteStringAttribute(g, "spec_sha256", p.spec_sha256);
-  WriteStringAttribute(g, "fidelity", p.fidelity);
+  text(g, "start_utc", p.start_utc);
+  text(g, "end_utc", p.end_utc);
+  text(g, "job_id", p.job_id);
+  text(g, "spec_json", p.spec_json);
+  text(g, "spec_sha256", p.spec_sha256);
+  text(g, "fidelity", p.fidelity);
   WriteInt64Attribute(g, "resumes", p.resumes);
   H5Gclose(g);
   return true;

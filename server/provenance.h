@@ -34,7 +34,10 @@ std::string UtcNow();
 // once). Results of equal specs are bit-identical only on the same build.
 const std::string& EngineBuildId();
 
+// How /provenance stores its strings: results as variable-length UTF-8 (h5py reads str),
+// checkpoints as fixed-size strings, the only kind their reader accepts.
+enum class ProvenanceStrings { kFixedSize, kVariableUtf8 };
 // Writes /provenance (attributes) into an open HDF5 file; false if the group cannot be made.
-bool WriteProvenance(int64_t file, const Provenance& p);
+bool WriteProvenance(int64_t file, const Provenance& p, ProvenanceStrings strings);
 
 }  // namespace dem

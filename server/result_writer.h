@@ -3,6 +3,7 @@
 // that looks valid; /summary carries complete = 1 as its last attribute.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "common/status.h"
@@ -13,9 +14,12 @@
 
 namespace dem {
 
+// The root attribute `format_version`; docs/hdf5_layout.md says what changed in each.
+constexpr int64_t kResultFormatVersion = 2;
+
 // `spec` is the effective JobSpec (every optional field set), stored under /spec.
-// Also writes XdmfPathFor(path) (when the mean fields are stored) so that ParaView opens the
-// fields: written after the .h5 is in place, through its own .partial.
+// Also writes XdmfPathFor(path) (server/xdmf.h; when the mean fields or the final particles are
+// stored) so that ParaView opens them: written after the .h5 is in place, through its own .partial.
 // `provenance`, when given, becomes /provenance.
 Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const SimConfig& config,
                        const RunOutput& output, const Provenance* provenance = nullptr);
@@ -24,12 +28,5 @@ Status WriteResultFile(const std::string& path, const v1::JobSpec& spec, const S
 // becomes a Status naming the file) and runs no exit handler, which would crash on a file whose
 // close failed (a full disk); the kernel closes the descriptors.
 void InitHdf5ForProcess();
-
-// `result.h5` -> `result.xmf`, in the same directory.
-std::string XdmfPathFor(const std::string& result_path);
-// The XDMF description of /fields of a result file named `h5_file_name` (no directory: the .xmf
-// sits next to it): a 3DCoRectMesh with ORIGIN_DXDYDZ geometry whose nodes are the cell centres,
-// with compacity, velocity, samples and valid as node attributes.
-std::string XdmfText(const std::string& h5_file_name, const MeanFields& fields);
 
 }  // namespace dem

@@ -17,6 +17,18 @@ if(SERVER_TEST_SOURCES AND TARGET dem_server AND TARGET demd AND TARGET demctl)
   add_dependencies(dem_server_tests demd demctl)
   gtest_discover_tests(dem_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
+# The result file as xarray (h5netcdf) and h5py open it, on a real `demd run` (pytest; skipped,
+# exit 77, where the interpreter lacks pytest, xarray or h5netcdf). Debian's python3 has them
+# (scripts/install-deps); a python3 first on PATH (pyenv) may not.
+if(TARGET demd)
+  find_program(DEM_TEST_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(NOT DEM_TEST_PYTHON)
+    find_program(DEM_TEST_PYTHON NAMES python3)
+  endif()
+  add_test(NAME result_file_xarray COMMAND ${DEM_TEST_PYTHON}
+    ${CMAKE_CURRENT_SOURCE_DIR}/server/result_file_test.py $<TARGET_FILE:demd>)
+  set_tests_properties(result_file_xarray PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
 # Client tests (unit parsing, formatting): tests/client/*.cc
 file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cc)
 if(CLIENT_TEST_SOURCES AND TARGET dem_client)

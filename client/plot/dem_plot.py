@@ -29,6 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 DPI = 120
+FORMAT_VERSION = 2  # the result files this script reads (docs/hdf5_layout.md)
 
 
 def tumbler_radius(f):
@@ -36,8 +37,7 @@ def tumbler_radius(f):
 
 
 def attr(obj, name, default=float("nan")):
-    v = obj.attrs.get(name, default)
-    return v.decode() if isinstance(v, bytes) else v
+    return obj.attrs.get(name, default)
 
 
 def circle(ax, r, **kw):
@@ -58,21 +58,23 @@ def save(fig, out_dir, name):
 
 
 def trajectories(f, out_dir, r):
-    g = f["trajectories"]
-    keys = sorted((k for k in g if isinstance(g[k], h5py.Dataset)), key=int)
-    if not keys:
+    g = f["trajectories"]  # one row per seed, in seed order; paths padded with NaN
+    count = g["path"].shape[0] if "path" in g else 0
+    if not count:
         return []
     top, ax_top = plt.subplots(figsize=(7, 4))
     side, ax_side = plt.subplots(figsize=(5.5, 5.5))
-    colours = plt.cm.viridis(np.linspace(0, 0.9, len(keys)))
-    for k, c in zip(keys, colours):
-        d = g[k]
-        p = d[...]
-        start = d.attrs["start"]
+    colours = plt.cm.viridis(np.linspace(0, 0.9, count))
+    for k, c in zip(range(count), colours):
+        p = g["path"][k, :int(g["length"][k])]
+        if not len(p):
+            continue
+        start = g["start"][k]
+        drift, period = float(g["drift"][k]), float(g["circulation_time"][k])
         label = "x0 = %.0f mm, drift %s mm, T %s s" % (
             mm(start[0]),
-            "%.2f" % mm(attr(d, "drift_m")) if np.isfinite(attr(d, "drift_m")) else "n/a",
-            "%.2f" % attr(d, "circulation_time_s") if np.isfinite(attr(d, "circulation_time_s")) else "n/a")
+            "%.2f" % mm(drift) if np.isfinite(drift) else "n/a",
+            "%.2f" % period if np.isfinite(period) else "n/a")
         ax_top.plot(mm(p[:, 0]), mm(p[:, 1]), color=c, lw=1, label=label)
         ax_top.plot(mm(p[0, 0]), mm(p[0, 1]), "o", color=c, ms=4)
         ax_top.plot(mm(p[-1, 0]), mm(p[-1, 1]), "x", color=c, ms=5)
@@ -251,8 +253,14 @@ def main(argv):
         print("demctl plot: cannot open %s: %s" % (args.result, e), file=sys.stderr)
         return 2
     with f:
-        if f.attrs.get("format", b"") not in (b"dem.v1.result", "dem.v1.result") or "spec" not in f:
+        if f.attrs.get("format", "") != "dem.v1.result" or "spec" not in f:
             print("demctl plot: %s is not a demd result file" % args.result, file=sys.stderr)
+            return 2
+        version = f.attrs.get("format_version", 0)
+        if version != FORMAT_VERSION:
+            print("demctl plot: %s has format_version %s; this demctl reads %d (fetch it again "
+                  "from a demd of the same version, or plot it with that demctl)"
+                  % (args.result, version, FORMAT_VERSION), file=sys.stderr)
             return 2
         os.makedirs(args.output, exist_ok=True)
         r = tumbler_radius(f)

@@ -79,6 +79,7 @@ void CopyFinalParticles(const Particles& p, RunOutput* out) {
   out->velocity.assign(3 * p.size(), 0.0);
   out->angular_velocity.assign(3 * p.size(), 0.0);
   out->diameter.assign(p.size(), 0.0);
+  out->particle_id.assign(p.size(), 0);
   for (size_t k = 0; k < p.size(); ++k) {
     const size_t i = static_cast<size_t>(p.id[k]);
     for (int a = 0; a < 3; ++a) {
@@ -87,6 +88,7 @@ void CopyFinalParticles(const Particles& p, RunOutput* out) {
       out->angular_velocity[3 * i + a] = p.w[k][a];
     }
     out->diameter[i] = 2.0 * p.radius[k];
+    out->particle_id[i] = p.id[k];
   }
 }
 

@@ -89,9 +89,11 @@ struct RunOutput {
   double dt = 0.0;
   double kn_nominal = 0.0;  // k_n of a pair of two nominal particles, N/m
   double gamma_n = 0.0;     // -ln(e)/tc, 1/s
-  // /particles at the end of the run (empty unless outputs.final_particles); flat N x 3, m and m/s
+  // /particles at the end of the run (empty unless outputs.final_particles); flat N x 3, m and m/s,
+  // rows in id order, particle_id the engine's id of each row
   std::vector<double> position, velocity, angular_velocity;
   std::vector<double> diameter;
+  std::vector<int64_t> particle_id;
   // /fields (empty unless outputs.mean_fields)
   MeanFields fields;
   // Derived at the end of sampling from `fields` (and the particles, for recirculation and the

@@ -4,8 +4,12 @@
 
 #include <gtest/gtest.h>
 
-#include "common/sha256.h"
+#include <fstream>
+#include <iterator>
+#include <string>
 
+#include "common/sha256.h"
+#include "server/xdmf.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -176,6 +180,11 @@ TEST(JobQueue, AnIdenticalSubmissionReturnsTheFinishedResultUnlessANewRunIsAsked
   auto ref = q->Result(again->id());
   ASSERT_TRUE(ref.ok());
   EXPECT_EQ(*Sha256HexOfFile(ref->path), done.result_sha256());
+  // Its XDMF view names its own file, not the twin's.
+  std::ifstream view(XdmfPathFor(ref->path));
+  const std::string text((std::istreambuf_iterator<char>(view)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find(">" + again->id() + ".h5:/fields/compacity<"), std::string::npos) << text;
+  EXPECT_EQ(text.find(first + ".h5"), std::string::npos) << text;
   // Another spec is not a twin.
   auto other = q->Submit(testing::TinySpec(0.03));
   EXPECT_EQ(other->state(), v1::JOB_STATE_QUEUED);

@@ -14,110 +14,16 @@
 #include <hdf5_hl.h>
 
 #include "server/spec_validation.h"
+#include "tests/server/synthetic_result.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
 namespace {
 
-RunOutput SyntheticOutput(int n) {
-  RunOutput out;
-  out.particle_count = n;
-  out.wall_particle_count = 7;
-  out.steps = 1234;
-  out.simulated_time_s = 0.5;
-  out.wall_time_s = 2.0;
-  out.particle_steps_per_second = 617.0 * n;
-  out.max_overlap_ratio = 0.012;
-  out.kinetic_energy_j = 3.5e-4;
-  for (int i = 0; i < n; ++i) {
-    for (int a = 0; a < 3; ++a) {
-      out.position.push_back(0.001 * i + a);
-      out.velocity.push_back(-0.01 * i - a);
-      out.angular_velocity.push_back(0.0);
-    }
-    out.diameter.push_back(0.004 + 1e-6 * i);
-  }
-  MeanFields& f = out.fields;
-  f.nx = 4;
-  f.ny = 3;
-  f.nz = 2;
-  f.spacing = 0.01;
-  f.origin[0] = -0.015;
-  f.origin[1] = -0.01;
-  f.origin[2] = -0.005;
-  f.window_start_s = 1.0;
-  f.window_end_s = 2.0;
-  const int cells = f.nx * f.ny * f.nz;
-  for (int c = 0; c < cells; ++c) {
-    f.compacity.push_back(0.01 * c);
-    f.samples.push_back(c);
-    f.valid.push_back(c % 2);
-    for (int a = 0; a < 3; ++a) f.velocity.push_back(c + 0.1 * a);
-  }
-  return out;
-}
-
-// Observables with recognisable numbers (their computation is tested in tests/core).
-void AddObservables(RunOutput& out) {
-  Observables& o = out.observables;
-  o.computed = true;
-  o.bulk.angle.angle_deg = 27.5;
-  o.bulk.angle.z0_m = -0.011;
-  o.bulk.angle.fit_points = 3;
-  o.bulk.angle.profile.coordinate_m = {-0.01, 0.0, 0.01};
-  o.bulk.angle.profile.z_m = {-0.016, -0.011, 0.0 / 0.0};
-  o.bulk.surface_speed.speed_m_s = 0.21;
-  o.bulk.flowing_layer.centre_thickness_m = 0.012;
-  for (double y : {0.035, 0.0, -0.035}) {
-    Topography t;
-    t.plane_y_m = y;
-    t.x_m = {-0.01, 0.0, 0.01, 0.02};
-    t.surface_z_m = {0.001 + y, 0.002 + y, 0.003 + y, 0.0 / 0.0};
-    t.lower_z_m = {-0.01, -0.011, -0.012, -0.013};
-    o.bulk.flowing_layer.planes.push_back(t);
-  }
-  o.streamwise.angle_deg = 27.5;
-  o.streamwise.depth_m = 0.002;
-  o.streamwise.x_m = {-0.01, 0.0, 0.01};
-  o.streamwise.z_m = {-0.013, -0.013, -0.013};
-  o.streamwise.streamwise_m_s = {0.1, 0.2, 0.15};
-  o.streamwise.velocity_m_s = {Eigen::Vector3d(0, -0.1, 0), Eigen::Vector3d(0, -0.2, 0),
-                               Eigen::Vector3d(0, -0.15, 0)};
-  o.trajectory_height_m = 0.002;
-  for (int k = 0; k < 2; ++k) {
-    Trajectory t;
-    t.start = Eigen::Vector3d(-0.03 + 0.01 * k, 0.0, -0.06);
-    for (int i = 0; i < 5 + k; ++i)
-      t.path.push_back(t.start + Eigen::Vector3d(0.001 * i, 0.01 * i, 0));
-    t.end = k == 0 ? TrajectoryEnd::kCirculated : TrajectoryEnd::kLeftField;
-    if (k == 0) {
-      t.displacement_m = 0.004;
-      t.drift_m = -0.0005;
-      t.circulation_time_s = 3.25;
-    }
-    o.trajectories.push_back(t);
-  }
-  o.wall_profiles_computed = true;
-  o.near_wall_snapshots = 64;
-  for (WallLineResult* w : {&o.wall_a, &o.wall_b, &o.wall_c}) {
-    w->profile.distance_m = {0.0, 0.002, 0.004};
-    w->profile.velocity_m_s = {0.0 / 0.0, 0.05, 0.07};
-    w->profile.slip.slip_m_s = 0.03;
-    w->profile.line.wall_point = Eigen::Vector3d(-0.05, 0.02, -0.03);
-  }
-  o.wall_c.profile.angle_deg = 45.0;
-  o.wall_c.particle_slip.slip_m_s = 0.025;
-  o.wall_c.particle_slip.count = 17;
-  o.recirculation_computed = true;
-  o.recirculation.time_s = 2.75;
-  o.recirculation.particles = 99;
-}
-
-// Writes `out` as the result of `spec` (validated with the default limits); false if either fails.
-bool WriteFor(const std::string& path, const v1::JobSpec& spec, const RunOutput& out) {
-  auto config = SpecToConfig(spec, ServerLimits{});
-  return config.ok() && WriteResultFile(path, EffectiveSpec(*config, spec), *config, out).ok();
-}
+using testing::AddBand;
+using testing::AddObservables;
+using testing::SyntheticOutput;
+using testing::WriteFor;
 
 TEST(ResultWriter, WritesTheDocumentedLayout) {
   testing::TempDir dir;
@@ -157,6 +63,48 @@ TEST(ResultWriter, WritesTheDocumentedLayout) {
   H5Fclose(f);
 }
 
+// Version 2: strings are UTF-8, every axis has a dimension scale, the particles their ids.
+TEST(ResultWriter, NamesEveryAxisAndStoresStringsAsUtf8) {
+  testing::TempDir dir;
+  const std::string path = dir / "r.h5";
+  v1::JobSpec spec = testing::TinySpec();
+  spec.set_name("b\xC3\xA9ton");  // "béton"
+  ASSERT_TRUE(WriteFor(path, spec, SyntheticOutput(5)));
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  EXPECT_EQ(testing::ReadIntAttr(f, "/", "format_version"), 2);
+  EXPECT_EQ(testing::ReadIntAttr(f, "/", "format_version"), kResultFormatVersion);
+  for (auto [object, name] :
+       {std::pair{"/", "format"}, std::pair{"spec", "name"}, std::pair{"spec", "fidelity"},
+        std::pair{"/particles/position", "units"}, std::pair{"/fields/x", "units"}}) {
+    EXPECT_TRUE(testing::IsUtf8StringAttr(f, object, name)) << object << " " << name;
+  }
+  EXPECT_EQ(testing::ReadStringAttr(f, "spec", "name"), "b\xC3\xA9ton");
+  // As submitted (unset); /provenance fidelity names the preset used.
+  EXPECT_EQ(testing::ReadStringAttr(f, "spec", "fidelity"), "FIDELITY_UNSPECIFIED");
+  EXPECT_EQ(testing::ReadDoubles(f, "/particles/id"), (std::vector<double>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(testing::ReadStrings(f, "/particles/component"),
+            (std::vector<std::string>{"x", "y", "z"}));
+  using Names = std::vector<std::string>;
+  EXPECT_EQ(testing::DimensionScales(f, "/particles/position"),
+            (Names{"/particles/id", "/particles/component"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/particles/angular_velocity"),
+            (Names{"/particles/id", "/particles/component"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/particles/diameter"), (Names{"/particles/id"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/fields/velocity"),
+            (Names{"/fields/z", "/fields/y", "/fields/x", "/fields/component"}));
+  for (const char* name : {"compacity", "samples", "valid"}) {
+    const std::string ds = std::string("/fields/") + name;
+    EXPECT_EQ(testing::DimensionScales(f, ds.c_str()),
+              (Names{"/fields/z", "/fields/y", "/fields/x"}))
+        << name;
+    EXPECT_EQ(testing::ReadStringAttr(f, ds.c_str(), "units"), "1") << name;
+  }
+  EXPECT_EQ(testing::ReadStringAttr(f, "/particles/angular_velocity", "units"), "rad/s");
+  EXPECT_EQ(testing::ReadStringAttr(f, "/particles/id", "units"), "1");
+  H5Fclose(f);
+}
+
 TEST(ResultWriter, WritesTheObservables) {
   testing::TempDir dir;
   const std::string path = dir / "r.h5";
@@ -177,20 +125,31 @@ TEST(ResultWriter, WritesTheObservables) {
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "flowing_layer_thickness_m"), 0.012);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "recirculation_time_s"), 2.75);
   EXPECT_EQ(testing::ReadIntAttr(f, "summary", "recirculation_particles"), 99);
-  // /trajectories/<k>: n x 3 path with its numbers
+  // /trajectories: one row per seed in seed order, paths padded with NaN to the longest
+  using Names = std::vector<std::string>;
   EXPECT_EQ(testing::ReadIntAttr(f, "trajectories", "count"), 2);
-  EXPECT_EQ(testing::DatasetDims(f, "/trajectories/0"), (std::vector<hsize_t>{5, 3}));
-  EXPECT_EQ(testing::DatasetDims(f, "/trajectories/1"), (std::vector<hsize_t>{6, 3}));
-  const std::vector<double> path0 = testing::ReadDoubles(f, "/trajectories/0");
-  EXPECT_DOUBLE_EQ(path0[3 * 4 + 1], 0.04);
-  EXPECT_EQ(testing::ReadDoubleVectorAttr(f, "/trajectories/0", "start"),
-            (std::vector<double>{-0.03, 0.0, -0.06}));
-  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/trajectories/0", "displacement_m"), 0.004);
-  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/trajectories/0", "drift_m"), -0.0005);
-  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/trajectories/0", "circulation_time_s"), 3.25);
-  EXPECT_EQ(testing::ReadStringAttr(f, "/trajectories/0", "end"), "circulated");
-  EXPECT_EQ(testing::ReadStringAttr(f, "/trajectories/1", "end"), "left_field");
-  EXPECT_TRUE(std::isnan(testing::ReadDoubleAttr(f, "/trajectories/1", "drift_m")));
+  EXPECT_EQ(testing::DatasetDims(f, "/trajectories/path"), (std::vector<hsize_t>{2, 6, 3}));
+  EXPECT_EQ(testing::DimensionScales(f, "/trajectories/path"),
+            (Names{"/trajectories/trajectory", "/trajectories/point", "/trajectories/component"}));
+  EXPECT_EQ(testing::ReadDoubles(f, "/trajectories/trajectory"), (std::vector<double>{0, 1}));
+  EXPECT_EQ(testing::ReadDoubles(f, "/trajectories/length"), (std::vector<double>{5, 6}));
+  const std::vector<double> paths = testing::ReadDoubles(f, "/trajectories/path");
+  EXPECT_DOUBLE_EQ(paths[3 * 4 + 1], 0.04);
+  EXPECT_TRUE(std::isnan(paths[3 * 5]));        // trajectory 0 has 5 points
+  EXPECT_DOUBLE_EQ(paths[18 + 3 * 5], -0.015);  // trajectory 1 has 6
+  EXPECT_EQ(testing::ReadDoubles(f, "/trajectories/start"),
+            (std::vector<double>{-0.03, 0.0, -0.06, -0.03 + 0.01, 0.0, -0.06}));
+  EXPECT_EQ(testing::DimensionScales(f, "/trajectories/time"),
+            (Names{"/trajectories/trajectory", "/trajectories/point"}));
+  EXPECT_DOUBLE_EQ(testing::ReadDoubles(f, "/trajectories/time")[6 + 2], 0.5);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubles(f, "/trajectories/displacement")[0], 0.004);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubles(f, "/trajectories/drift")[0], -0.0005);
+  EXPECT_TRUE(std::isnan(testing::ReadDoubles(f, "/trajectories/drift")[1]));
+  EXPECT_DOUBLE_EQ(testing::ReadDoubles(f, "/trajectories/circulation_time")[0], 3.25);
+  EXPECT_EQ(testing::ReadStringAttr(f, "/trajectories/circulation_time", "units"), "s");
+  EXPECT_EQ(testing::ReadStrings(f, "/trajectories/end"),
+            (std::vector<std::string>{"circulated", "left_field"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/trajectories/end"), (Names{"/trajectories/trajectory"}));
   // /topography/y_<plane>
   for (const char* g : {"/topography/y_0.035", "/topography/y_0", "/topography/y_-0.035"}) {
     EXPECT_EQ(testing::DatasetDims(f, (std::string(g) + "/x").c_str()), (std::vector<hsize_t>{4}))
@@ -200,6 +159,8 @@ TEST(ResultWriter, WritesTheObservables) {
     EXPECT_EQ(testing::DatasetDims(f, (std::string(g) + "/lower_z").c_str()),
               (std::vector<hsize_t>{4}));
   }
+  EXPECT_EQ(testing::DimensionScales(f, "/topography/y_0/surface_z"), (Names{"/topography/y_0/x"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/topography/y_0/lower_z"), (Names{"/topography/y_0/x"}));
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/topography/y_-0.035", "plane_y_m"), -0.035);
   EXPECT_DOUBLE_EQ(testing::ReadDoubles(f, "/topography/y_-0.035/surface_z")[2], 0.003 - 0.035);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "topography", "centre_thickness_m"), 0.012);
@@ -218,40 +179,20 @@ TEST(ResultWriter, WritesTheObservables) {
     EXPECT_EQ(testing::ReadDoubleVectorAttr(f, g, "wall_point"),
               (std::vector<double>{-0.05, 0.02, -0.03}));
   }
-  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/profiles/wall_c", "line_angle_deg"), 45.0);
+  EXPECT_EQ(testing::DimensionScales(f, "/profiles/streamwise/velocity"),
+            (Names{"/profiles/streamwise/x", "/profiles/streamwise/component"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/profiles/streamwise/streamwise"),
+            (Names{"/profiles/streamwise/x"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/profiles/free_surface_equator/z"),
+            (Names{"/profiles/free_surface_equator/y"}));
+  EXPECT_EQ(testing::DimensionScales(f, "/profiles/wall_b/velocity"),
+            (Names{"/profiles/wall_b/distance"}));
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/profiles/wall_c", "line_angle_rad"), M_PI / 4);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "/profiles/wall_c", "slip_particles_m_s"), 0.025);
   EXPECT_EQ(testing::ReadIntAttr(f, "/profiles/wall_c", "slip_particles_count"), 17);
   EXPECT_TRUE(std::isnan(testing::ReadDoubleAttr(f, "/profiles/wall_a", "slip_particles_m_s")));
   EXPECT_EQ(testing::ReadIntAttr(f, "summary", "complete"), 1);
   H5Fclose(f);
-}
-
-// A band of recognisable numbers on a 4 x 3 (x, z) grid.
-void AddBand(RunOutput& out) {
-  Observables& o = out.observables;
-  o.band_computed = true;
-  BandDeformation& b = o.band;
-  b.nx = 4;
-  b.nz = 3;
-  b.origin[0] = -0.015;
-  b.origin[1] = -0.02;
-  b.spacing = 0.01;
-  for (int c = 0; c < b.nx * b.nz; ++c) {
-    b.initial_compacity.push_back(0.05f * c);
-    b.compacity.push_back(0.5f - 0.03f * c);
-  }
-  b.x_min_m = -0.04;
-  b.x_max_m = -0.03;
-  b.slab_half_width_m = 0.006;
-  b.tagged_particles = 321;
-  b.tag_time_s = 1.25;
-  b.initial_time_s = 1.3;
-  b.time_s = 5.45;
-  b.interval_s = 0.1;
-  b.snapshots = 43;
-  b.circulations_requested = 2;
-  b.circulations = 2.0;
-  b.circulation_time_s = 2.1;
 }
 
 TEST(ResultWriter, WritesTheBand) {
@@ -332,151 +273,6 @@ TEST(ResultWriter, ObservablesNotComputedAreNaNOrAbsent) {
   for (const char* g : {"trajectories", "topography", "profiles", "band"})
     EXPECT_EQ(H5Lexists(f, g, H5P_DEFAULT), 0) << g;
   H5Fclose(f);
-}
-
-// The smallest XML reader that the test needs: elements with attributes and text, checked for
-// balance. Enough for the XDMF the writer produces (no CDATA, no entities but the five).
-struct XmlElement {
-  std::string name, text;
-  std::map<std::string, std::string> attributes;
-  std::vector<XmlElement> children;
-};
-
-bool ParseXml(const std::string& s, XmlElement* root, std::string* error) {
-  std::vector<XmlElement> stack(1);
-  size_t i = 0;
-  while (i < s.size()) {
-    const size_t lt = s.find('<', i);
-    if (lt == std::string::npos) break;
-    stack.back().text += s.substr(i, lt - i);
-    const size_t gt = s.find('>', lt);
-    if (gt == std::string::npos) return *error = "unterminated tag", false;
-    std::string tag = s.substr(lt + 1, gt - lt - 1);
-    i = gt + 1;
-    if (tag.empty()) return *error = "empty tag", false;
-    if (tag[0] == '?' || tag[0] == '!') continue;  // declaration, doctype
-    if (tag[0] == '/') {
-      if (stack.size() < 2 || stack.back().name != tag.substr(1))
-        return *error = "unbalanced </" + tag.substr(1) + ">", false;
-      XmlElement done = std::move(stack.back());
-      stack.pop_back();
-      stack.back().children.push_back(std::move(done));
-      continue;
-    }
-    const bool self_closing = tag.back() == '/';
-    if (self_closing) tag.pop_back();
-    XmlElement e;
-    size_t k = tag.find_first_of(" \t\n");
-    e.name = tag.substr(0, k);
-    while (k != std::string::npos && k < tag.size()) {
-      k = tag.find_first_not_of(" \t\n", k);
-      if (k == std::string::npos) break;
-      const size_t eq = tag.find('=', k);
-      if (eq == std::string::npos || eq + 1 >= tag.size() || tag[eq + 1] != '"')
-        return *error = "bad attribute in <" + e.name + ">", false;
-      const size_t close = tag.find('"', eq + 2);
-      if (close == std::string::npos) return *error = "unterminated attribute", false;
-      e.attributes[tag.substr(k, eq - k)] = tag.substr(eq + 2, close - eq - 2);
-      k = close + 1;
-    }
-    if (self_closing) {
-      stack.back().children.push_back(std::move(e));
-    } else {
-      stack.push_back(std::move(e));
-    }
-  }
-  if (stack.size() != 1) return *error = "unclosed <" + stack.back().name + ">", false;
-  if (stack[0].children.size() != 1) return *error = "not one root element", false;
-  *root = std::move(stack[0].children[0]);
-  return true;
-}
-
-void CollectDataItems(const XmlElement& e, std::vector<const XmlElement*>* out) {
-  if (e.name == "DataItem") out->push_back(&e);
-  for (const XmlElement& c : e.children) CollectDataItems(c, out);
-}
-
-TEST(ResultWriter, XdmfNextToTheResultDescribesTheFields) {
-  testing::TempDir dir;
-  const std::string path = dir / "j-000042.h5";
-  v1::JobSpec spec = testing::TinySpec();
-  auto config = SpecToConfig(spec, ServerLimits{});
-  ASSERT_TRUE(config.ok());
-  ASSERT_TRUE(
-      WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
-  const std::string xmf = dir / "j-000042.xmf";
-  EXPECT_EQ(XdmfPathFor(path), xmf);
-  ASSERT_TRUE(std::filesystem::exists(xmf));
-  EXPECT_FALSE(std::filesystem::exists(xmf + ".partial"));
-  std::ifstream in(xmf);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-
-  XmlElement root;
-  std::string error;
-  ASSERT_TRUE(ParseXml(text, &root, &error)) << error << "\n" << text;
-  EXPECT_EQ(root.name, "Xdmf");
-  ASSERT_EQ(root.children.size(), 1u);
-  ASSERT_EQ(root.children[0].name, "Domain");
-  ASSERT_EQ(root.children[0].children.size(), 1u);
-  const XmlElement& grid = root.children[0].children[0];
-  EXPECT_EQ(grid.name, "Grid");
-  std::map<std::string, const XmlElement*> by_name;
-  for (const XmlElement& c : grid.children) by_name[c.name] = &c;
-  ASSERT_TRUE(by_name.count("Topology"));
-  EXPECT_EQ(by_name["Topology"]->attributes.at("TopologyType"), "3DCoRectMesh");
-  EXPECT_EQ(by_name["Topology"]->attributes.at("Dimensions"), "2 3 4");  // nz ny nx
-  ASSERT_TRUE(by_name.count("Geometry"));
-  EXPECT_EQ(by_name["Geometry"]->attributes.at("GeometryType"), "ORIGIN_DXDYDZ");
-  ASSERT_EQ(by_name["Geometry"]->children.size(), 2u);
-  std::istringstream origin(by_name["Geometry"]->children[0].text);
-  double oz, oy, ox;
-  origin >> oz >> oy >> ox;
-  EXPECT_DOUBLE_EQ(oz, -0.005);  // z first, like the dimensions
-  EXPECT_DOUBLE_EQ(ox, -0.015);
-
-  std::vector<std::string> attributes;
-  for (const XmlElement& c : grid.children)
-    if (c.name == "Attribute") attributes.push_back(c.attributes.at("Name"));
-  EXPECT_NE(std::find(attributes.begin(), attributes.end(), "compacity"), attributes.end());
-  EXPECT_NE(std::find(attributes.begin(), attributes.end(), "velocity"), attributes.end());
-
-  // Every HDF data item names the result by file name alone and a dataset of its dimensions.
-  std::vector<const XmlElement*> items;
-  CollectDataItems(root, &items);
-  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  ASSERT_GE(f, 0);
-  int hdf_items = 0;
-  for (const XmlElement* item : items) {
-    if (item->attributes.at("Format") != "HDF") continue;
-    ++hdf_items;
-    std::string ref = item->text;
-    ref.erase(0, ref.find_first_not_of(" \n\t"));
-    ref.erase(ref.find_last_not_of(" \n\t") + 1);
-    const size_t colon = ref.find(':');
-    ASSERT_NE(colon, std::string::npos) << ref;
-    EXPECT_EQ(ref.substr(0, colon), "j-000042.h5");
-    const std::string dataset = ref.substr(colon + 1);
-    ASSERT_GT(H5Lexists(f, dataset.c_str(), H5P_DEFAULT), 0) << dataset;
-    std::string dims;
-    for (hsize_t d : testing::DatasetDims(f, dataset.c_str()))
-      dims += (dims.empty() ? "" : " ") + std::to_string(d);
-    EXPECT_EQ(item->attributes.at("Dimensions"), dims) << dataset;
-  }
-  EXPECT_EQ(hdf_items, 4);
-  H5Fclose(f);
-}
-
-TEST(ResultWriter, NoXdmfWithoutMeanFields) {
-  testing::TempDir dir;
-  const std::string path = dir / "r.h5";
-  v1::JobSpec spec = testing::TinySpec();
-  spec.mutable_outputs()->set_mean_fields(false);
-  auto config = SpecToConfig(spec, ServerLimits{});
-  ASSERT_TRUE(config.ok());
-  ASSERT_TRUE(
-      WriteResultFile(path, EffectiveSpec(*config, spec), *config, SyntheticOutput(5)).ok());
-  EXPECT_TRUE(std::filesystem::exists(path));
-  EXPECT_FALSE(std::filesystem::exists(dir / "r.xmf"));
 }
 
 TEST(ResultWriter, SkipsWhatWasNotAskedFor) {

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <hdf5_hl.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -129,16 +130,78 @@ inline std::vector<double> ReadDoubleVectorAttr(hid_t file, const char* object, 
   return v;
 }
 
-// A fixed-length string attribute ("" if absent).
+// A string attribute, fixed-length (checkpoints) or variable-length (results); "" if absent.
 inline std::string ReadStringAttr(hid_t file, const char* object, const char* name) {
   hid_t a = H5Aopen_by_name(file, object, name, H5P_DEFAULT, H5P_DEFAULT);
   if (a < 0) return "";
   hid_t t = H5Aget_type(a);
-  std::string v(H5Tget_size(t), '\0');
-  H5Aread(a, t, v.data());
+  std::string v;
+  if (H5Tis_variable_str(t) > 0) {
+    char* text = nullptr;
+    if (H5Aread(a, t, &text) >= 0 && text != nullptr) v = text;
+    H5free_memory(text);
+  } else {
+    v.assign(H5Tget_size(t), '\0');
+    H5Aread(a, t, v.data());
+    v = v.substr(0, v.find('\0'));
+  }
   H5Tclose(t);
   H5Aclose(a);
-  return v.substr(0, v.find('\0'));
+  return v;
+}
+
+// Whether a string attribute is variable-length UTF-8 (how results store every string).
+inline bool IsUtf8StringAttr(hid_t file, const char* object, const char* name) {
+  hid_t a = H5Aopen_by_name(file, object, name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return false;
+  hid_t t = H5Aget_type(a);
+  const bool utf8 =
+      H5Tget_class(t) == H5T_STRING && H5Tis_variable_str(t) > 0 && H5Tget_cset(t) == H5T_CSET_UTF8;
+  H5Tclose(t);
+  H5Aclose(a);
+  return utf8;
+}
+
+// A 1-D dataset of variable-length strings (empty if absent).
+inline std::vector<std::string> ReadStrings(hid_t file, const char* path) {
+  std::vector<std::string> out;
+  const std::vector<hsize_t> dims = DatasetDims(file, path);
+  if (dims.size() != 1) return out;
+  hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+  hid_t t = H5Dget_type(d);
+  std::vector<char*> text(dims[0], nullptr);
+  if (H5Tis_variable_str(t) > 0 && !text.empty() &&
+      H5Dread(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, text.data()) >= 0) {
+    for (char* s : text) {
+      out.push_back(s != nullptr ? s : "");
+      H5free_memory(s);
+    }
+  }
+  H5Tclose(t);
+  H5Dclose(d);
+  return out;
+}
+
+// The path of the dimension scale attached to each dimension of a dataset ("" where none): the
+// names xarray gives the axes.
+inline std::vector<std::string> DimensionScales(hid_t file, const char* path) {
+  const std::vector<hsize_t> dims = DatasetDims(file, path);
+  std::vector<std::string> names(dims.size());
+  if (dims.empty()) return names;
+  hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+  for (unsigned i = 0; i < dims.size(); ++i) {
+    H5DSiterate_scales(
+        d, i, nullptr,
+        [](hid_t, unsigned, hid_t scale, void* out) -> herr_t {
+          char name[256] = {};
+          H5Iget_name(scale, name, sizeof name);
+          *static_cast<std::string*>(out) = name;
+          return 1;  // the first scale only
+        },
+        &names[i]);
+  }
+  H5Dclose(d);
+  return names;
 }
 
 }  // namespace dem::testing
