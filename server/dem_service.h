@@ -4,6 +4,8 @@
 #pragma once
 
 #include <functional>
+#include <optional>
+#include <string>
 
 #include "common/status.h"
 #include "dem/v1/dem.pb.h"
@@ -31,14 +33,17 @@ class DemServiceHandler {
   StatusOr<std::shared_ptr<EventLog>> WatchLog(const Caller& caller,
                                                const v1::WatchJobRequest& req);
 
-  // The file and range of a fetch: FetchResult streams it chunk by chunk.
+  // What a fetch streams, chunk by chunk, and from where: the result file at ref.path, or, with
+  // xdmf_for, `view`, its XDMF view naming the client's file (ref: the .xmf, the view's size and
+  // SHA-256).
   struct FetchPlan {
     JobQueue::ResultRef ref;
     int64_t offset = 0;
+    std::optional<std::string> view;
   };
   StatusOr<FetchPlan> PlanFetch(const Caller& caller, const v1::FetchResultRequest& req);
   // Reads the chunk at `offset` (at most kChunkBytes); an empty chunk data at the end.
-  static StatusOr<v1::ResultChunk> ReadChunk(const JobQueue::ResultRef& ref, int64_t offset);
+  static StatusOr<v1::ResultChunk> ReadChunk(const FetchPlan& plan, int64_t offset);
   Status FetchResult(const Caller& caller, const v1::FetchResultRequest& req,
                      const std::function<bool(const v1::ResultChunk&)>& write);
 

@@ -141,7 +141,7 @@ class FetchReactor final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
 
  private:
   void Next() {
-    StatusOr<v1::ResultChunk> chunk = DemServiceHandler::ReadChunk(plan_.ref, offset_);
+    StatusOr<v1::ResultChunk> chunk = DemServiceHandler::ReadChunk(plan_, offset_);
     if (!chunk.ok()) return Finish(ToGrpcStatus(chunk.status()));
     offset_ += static_cast<int64_t>(chunk->data().size());
     buffer_ = Serialize(*chunk);

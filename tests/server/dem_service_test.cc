@@ -87,6 +87,72 @@ TEST_F(HandlerTest, FetchStreamsTheWholeFileInChunksWithItsChecksum) {
   EXPECT_NE(bad.message().find("offset"), std::string::npos);
 }
 
+// Streams `f` whole; the status, and the bytes with the size and SHA-256 the chunks announced.
+Status FetchAll(DemServiceHandler& handler, const v1::FetchResultRequest& f, std::string* bytes,
+                std::string* sha, int64_t* total) {
+  return handler.FetchResult(kMe, f, [&](const v1::ResultChunk& c) {
+    *bytes += c.data();
+    *sha = c.sha256();
+    *total = c.total_size();
+    return true;
+  });
+}
+
+// Submits `spec` as kMe and waits until it has ended; its id.
+std::string RunToEnd(DemServiceHandler& handler, JobQueue& queue, const v1::JobSpec& spec) {
+  v1::SubmitJobRequest req;
+  *req.mutable_spec() = spec;
+  v1::SubmitJobResponse resp;
+  EXPECT_TRUE(handler.SubmitJob(kMe, req, &resp).ok());
+  const std::string id = resp.job().id();
+  EXPECT_TRUE(testing::WaitFor([&] { return queue.Get(id)->state() == v1::JOB_STATE_SUCCEEDED; },
+                               std::chrono::seconds(60)));
+  return id;
+}
+
+TEST_F(HandlerTest, FetchTheXdmfViewNamingTheClientsFile) {
+  const std::string id = RunToEnd(*handler_, *queue_, testing::TinySpec());
+  v1::FetchResultRequest f;
+  f.set_id(id);
+  f.set_xdmf_for("my run.h5");
+  std::string view, sha;
+  int64_t total = -1;
+  ASSERT_TRUE(FetchAll(*handler_, f, &view, &sha, &total).ok());
+  EXPECT_EQ(static_cast<int64_t>(view.size()), total);
+  EXPECT_EQ(Sha256::Hex(view), sha);
+  EXPECT_NE(view.find(">my run.h5:/particles/position<"), std::string::npos) << view;
+  EXPECT_EQ(view.find(id + ".h5"), std::string::npos) << view;
+  // From an offset: the rest of the same text.
+  f.set_offset(total - 7);
+  std::string rest;
+  ASSERT_TRUE(FetchAll(*handler_, f, &rest, &sha, &total).ok());
+  EXPECT_EQ(rest, view.substr(view.size() - 7));
+
+  // Not a base name: refused by name before anything is read.
+  f.set_offset(0);
+  for (const std::string& bad :
+       {std::string("a/b.h5"), std::string("x:y.h5"), std::string(".."), std::string(256, 'a'),
+        std::string("tab\there"), std::string("c1\xC2\x85.h5")}) {
+    f.set_xdmf_for(bad);
+    const Status s = handler_->FetchResult(kMe, f, [](const v1::ResultChunk&) { return true; });
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << bad;
+    EXPECT_EQ(s.message().rfind("xdmf_for ", 0), 0u) << s.message();
+  }
+  f.set_xdmf_for(std::string(251, 'a') + ".h5");  // 254 bytes, UTF-8 allowed
+  EXPECT_TRUE(handler_->FetchResult(kMe, f, [](const v1::ResultChunk&) { return true; }).ok());
+  f.set_xdmf_for("b\xC3\xA9ton.h5");
+  EXPECT_TRUE(handler_->FetchResult(kMe, f, [](const v1::ResultChunk&) { return true; }).ok());
+
+  // A job with neither fields nor particles has no view.
+  v1::JobSpec bare = testing::TinySpec();
+  bare.mutable_outputs()->set_mean_fields(false);
+  bare.mutable_outputs()->set_final_particles(false);
+  f.set_id(RunToEnd(*handler_, *queue_, bare));
+  const Status none = handler_->FetchResult(kMe, f, [](const v1::ResultChunk&) { return true; });
+  EXPECT_EQ(none.code(), StatusCode::kNotFound);
+  EXPECT_NE(none.message().find("no XDMF view"), std::string::npos) << none.message();
+}
+
 TEST_F(HandlerTest, ErrorsMapToGrpcCodes) {
   v1::Job job;
   v1::GetJobRequest g;
