@@ -110,10 +110,14 @@ int RunDelete(Context& ctx, const std::string& id);
 struct FetchOptions {
   std::string id;
   std::string output;  // empty = "<id>.h5" in the current directory
+  bool xdmf = true;    // also the XDMF view, at XdmfTargetFor(output)
 };
 // Streams the result into a temporary file next to the output, checks size and SHA-256 against the
-// server's, and renames it into place only if both match.
+// server's, and renames it into place only if both match; then the same for its XDMF view (the
+// server writes the output's file name into it), unless the job has none.
 int RunFetch(Context& ctx, const FetchOptions& options);
+// `out.h5` -> `out.xmf`: where fetch puts the view.
+std::string XdmfTargetFor(const std::string& target);
 
 // `demctl plot RESULT.h5 -o DIR`: runs the plotting script (client/plot/dem_plot.py, matplotlib +
 // h5py) on a local result file; it writes PNG files into DIR and prints their paths. No server.

@@ -173,9 +173,13 @@ void AddJobCommands(CLI::App& app, Cli& c) {
 // fetch and plot: the commands about result files.
 void AddFileCommands(CLI::App& app, Cli& c) {
   c.fetch = app.add_subcommand(
-      "fetch", "download the HDF5 result, verified against the server's size and SHA-256");
+      "fetch",
+      "download the HDF5 result and its XDMF view (.xmf, for ParaView), each verified against "
+      "the server's size and SHA-256");
   c.fetch->add_option("id", c.fetch_options.id, "job id")->required();
   c.fetch->add_option("-o,--output", c.fetch_options.output, "output file; default ID.h5");
+  c.fetch->add_flag("!--no-xdmf", c.fetch_options.xdmf,
+                    "skip the XDMF view (ParaView) that fetch writes next to the output as .xmf");
 
   c.plot = app.add_subcommand(
       "plot",

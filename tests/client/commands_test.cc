@@ -5,6 +5,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -43,6 +44,11 @@ JobEvent ProgressEvent(uint64_t seq, int64_t step) {
 class FakeService final : public dem::v1::DemService::Service {
  public:
   std::string result = std::string(2'500'000, 'x') + "tail";  // three 1 MiB chunks
+  std::string view;
+  const std::string& View(const std::string& h5_name) {
+    view = "<Xdmf>" + h5_name + ":/particles/position</Xdmf>\n";
+    return view;
+  }
 
   grpc::Status SubmitJob(grpc::ServerContext*, const dem::v1::SubmitJobRequest* request,
                          dem::v1::SubmitJobResponse* response) override {
@@ -190,6 +196,10 @@ class FakeService final : public dem::v1::DemService::Service {
     if (id == "j-running")
       return {grpc::StatusCode::FAILED_PRECONDITION, "job j-running is running, not succeeded"};
     if (id == "j-missing") return {grpc::StatusCode::NOT_FOUND, "no job j-missing"};
+    // The XDMF view names the file it was asked for; j-old is a server that predates xdmf_for.
+    const bool view = !request->xdmf_for().empty() && id != "j-old";
+    if (view && id == "j-noview") return {grpc::StatusCode::NOT_FOUND, "job j-noview has no view"};
+    const std::string& result = view ? View(request->xdmf_for()) : this->result;
     std::string sha = Sha256::Hex(result);
     int64_t size = static_cast<int64_t>(result.size());
     if (id == "j-badsha") sha[0] = sha[0] == '0' ? '1' : '0';
@@ -238,11 +248,12 @@ class CommandsTest : public ::testing::Test {
     server_->Shutdown();
     fs::remove_all(dir_);
   }
-  // Files in the download directory (to check that no temporary file is left behind).
+  // Files in the download directory, sorted (to check that no temporary file is left behind).
   std::vector<std::string> DirEntries() const {
     std::vector<std::string> names;
     for (const auto& e : fs::directory_iterator(dir_))
       names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
     return names;
   }
 
@@ -447,7 +458,7 @@ TEST_F(CommandsTest, FetchVerifiesAndRenames) {
   std::ifstream in(target, std::ios::binary);
   const std::string got((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(got, service_.result);
-  EXPECT_EQ(DirEntries(), std::vector<std::string>{"result.h5"});
+  EXPECT_EQ(DirEntries(), (std::vector<std::string>{"result.h5", "result.xmf"}));
   EXPECT_NE(
       out_.str().find("2500004 bytes, sha256 " + Sha256::Hex(service_.result) + " (verified)"),
       std::string::npos)
@@ -456,6 +467,41 @@ TEST_F(CommandsTest, FetchVerifiesAndRenames) {
   EXPECT_NE(fs::status(target).permissions() & fs::perms::owner_read, fs::perms::none);
   EXPECT_NE(fs::status(target).permissions() & (fs::perms::group_read | fs::perms::others_read),
             fs::perms::none);
+}
+
+TEST_F(CommandsTest, FetchWritesTheViewNamingTheFetchedFile) {
+  const std::string target = (dir_ / "run 1.h5").string();
+  EXPECT_EQ(RunFetch(*ctx_, {"j-good", target}), kExitOk) << err_.str();
+  std::ifstream in(dir_ / "run 1.xmf");
+  const std::string view((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(view, "<Xdmf>run 1.h5:/particles/position</Xdmf>\n");
+  EXPECT_NE(out_.str().find((dir_ / "run 1.xmf").string() + ": " + std::to_string(view.size()) +
+                            " bytes, sha256 " + Sha256::Hex(view) + " (verified)"),
+            std::string::npos)
+      << out_.str();
+  EXPECT_EQ(XdmfTargetFor("a/b.h5"), "a/b.xmf");
+  EXPECT_EQ(XdmfTargetFor("result"), "result.xmf");
+}
+
+TEST_F(CommandsTest, FetchWithoutTheView) {
+  const std::string target = (dir_ / "r.h5").string();
+  FetchOptions options{"j-good", target};
+  options.xdmf = false;
+  EXPECT_EQ(RunFetch(*ctx_, options), kExitOk) << err_.str();
+  EXPECT_EQ(DirEntries(), std::vector<std::string>{"r.h5"});
+  EXPECT_EQ(service_.fetch_calls, 1);
+  // A job without a view: a note, not a failure.
+  EXPECT_EQ(RunFetch(*ctx_, {"j-noview", (dir_ / "n.h5").string()}), kExitOk) << err_.str();
+  EXPECT_NE(err_.str().find("no XDMF view"), std::string::npos) << err_.str();
+  EXPECT_EQ(DirEntries(), (std::vector<std::string>{"n.h5", "r.h5"}));
+  // A server that ignores xdmf_for sends the result again: refused, never stored as the view.
+  EXPECT_EQ(RunFetch(*ctx_, {"j-old", (dir_ / "o.h5").string()}), kExitServerError);
+  EXPECT_NE(err_.str().find("predates FetchResultRequest.xdmf_for"), std::string::npos)
+      << err_.str();
+  EXPECT_EQ(DirEntries(), (std::vector<std::string>{"n.h5", "o.h5", "r.h5"}));
+  // An output named like its own view.
+  EXPECT_EQ(RunFetch(*ctx_, {"j-good", (dir_ / "v.xmf").string()}), kExitUsage);
+  EXPECT_EQ(DirEntries(), (std::vector<std::string>{"n.h5", "o.h5", "r.h5"}));
 }
 
 TEST_F(CommandsTest, FetchShaMismatchLeavesNothing) {
@@ -495,7 +541,7 @@ TEST_F(CommandsTest, FetchUnfinishedJobAndUnknownJob) {
 TEST_F(CommandsTest, FetchResumesAtByteOffset) {
   const std::string target = (dir_ / "r.h5").string();
   EXPECT_EQ(RunFetch(*ctx_, {"j-flaky", target}), kExitOk) << err_.str();
-  EXPECT_EQ(service_.fetch_offsets, (std::vector<int64_t>{0, 1 << 20}));
+  EXPECT_EQ(service_.fetch_offsets, (std::vector<int64_t>{0, 1 << 20, 0}));  // then the view
   EXPECT_EQ(fs::file_size(target), service_.result.size());
 }
 

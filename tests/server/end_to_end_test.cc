@@ -11,8 +11,10 @@
 #include <gtest/gtest.h>
 
 #include "common/sha256.h"
+#include "dem/v1/dem.grpc.pb.h"
 #include "tests/server/demd_process.h"
 #include "tests/server/test_util.h"
+#include "tests/server/xdmf_check.h"
 
 namespace dem {
 namespace {
@@ -66,6 +68,13 @@ TEST(EndToEnd, SubmitWatchFetchOpen) {
   EXPECT_GT(H5Lexists(f, "/topography/y_0", H5P_DEFAULT), 0);
   EXPECT_TRUE(std::filesystem::exists(dir / ("data/results/" + id + ".xmf")));
   EXPECT_FALSE(std::filesystem::exists(dir / ("data/results/" + id + ".h5.partial")));
+  // fetch wrote the view next to the file, naming it, every array of it in the file.
+  const std::string view = testing::ReadTextFile(dir / "result.xmf");
+  EXPECT_EQ(testing::ExpectViewMatchesFile(view, out, "result.h5"), 9);
+  EXPECT_NE(fetch.out.find("result.xmf: " + std::to_string(view.size()) + " bytes, sha256 " +
+                           Sha256::Hex(view) + " (verified)"),
+            std::string::npos)
+      << fetch.out;
   EXPECT_EQ(testing::DatasetDims(f, "/particles/position"), (std::vector<hsize_t>{hsize_t(n), 3}));
   std::vector<double> pos = testing::ReadDoubles(f, "/particles/position");
   for (size_t i = 0; i < pos.size(); i += 3) {
@@ -83,6 +92,39 @@ TEST(EndToEnd, SubmitWatchFetchOpen) {
   EXPECT_EQ(list.exit_code, 0);
   EXPECT_NE(list.out.find(id), std::string::npos);
   EXPECT_EQ(Demctl(demd.address(), "status j-999999").exit_code, 4);
+}
+
+// FetchResult on the wire: xdmf_for renames the file in the view, a bad name is refused by name.
+TEST(EndToEnd, FetchTheXdmfViewOverTheWire) {
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1);
+  ASSERT_GT(demd.port(), 0);
+  const std::string id = Trim(Demctl(demd.address(), TinySubmit()).out);
+  ASSERT_EQ(Demctl(demd.address(), "watch " + id).exit_code, 0);
+  const std::string h5 = dir / "copy.h5";
+  ASSERT_EQ(Demctl(demd.address(), "fetch " + id + " --no-xdmf -o " + h5).exit_code, 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "copy.xmf"));
+
+  auto stub = v1::DemService::NewStub(
+      grpc::CreateChannel(demd.address(), grpc::InsecureChannelCredentials()));
+  auto fetch = [&](const std::string& name, std::string* text) {
+    grpc::ClientContext ctx;
+    v1::FetchResultRequest f;
+    f.set_id(id);
+    f.set_xdmf_for(name);
+    auto reader = stub->FetchResult(&ctx, f);
+    v1::ResultChunk chunk;
+    while (reader->Read(&chunk)) *text += chunk.data();
+    return reader->Finish();
+  };
+  std::string view;
+  ASSERT_TRUE(fetch("copy.h5", &view).ok());
+  EXPECT_EQ(testing::ExpectViewMatchesFile(view, h5, "copy.h5"), 9);
+  std::string none;
+  const grpc::Status bad = fetch("../copy.h5", &none);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("xdmf_for"), std::string::npos) << bad.error_message();
+  EXPECT_TRUE(none.empty());
 }
 
 TEST(EndToEnd, RestartKeepsFinishedJobsAndRerunsTheRest) {
