@@ -154,10 +154,14 @@ int RunDelete(Context& ctx, const std::string& id);
 struct FetchOptions {
   std::string id;
   std::string output;  // empty = "<id>.h5" in the current directory
+  bool xdmf = true;    // also the XDMF view, at XdmfTargetFor(output)
 };
 // Streams the result into a temporary file next to the output, checks size and SHA-256 against the
-// server's, and renames it into place only if both match.
+// server's, and renames it into place only if both match; then the same for its XDMF view (the
+// server writes the output's file name into it), unless the job has none.
 int RunFetch(Context& ctx, const FetchOptions& options);
+// `out.h5` -> `out.xmf`: where fetch puts the view.
+std::string XdmfTargetFor(const std::string& target);
 
 // `demctl plot RESULT.h5 -o DIR`: runs the plotting script (client/plot/dem_plot.py, matplotlib +
 // h5py) on a local result file; it writes PNG files into DIR and prints their paths. No server.
@@ -165,17 +169,33 @@ struct PlotOptions {
   std::string input;
   std::string output_dir = ".";
 };
-// The script, the first that exists of: $DEMCTL_PLOT_SCRIPT; dem_plot.py next to the demctl
+// The script `name` (dem_plot.py, dem_compare.py), the first that exists of: $DEMCTL_PLOT_SCRIPT
+// (dem_plot.py itself; the others beside it); next to the demctl
 // executable (where the build tree has it); ../share/tumbler_dem/dem_plot.py from it (where
 // `cmake --install` puts it). Empty if none exists. No path of the source tree is compiled in, so
 // an installed demctl works wherever the build tree went.
-std::string FindPlotScript();
+std::string FindPlotScript(const std::string& name = "dem_plot.py");
 // The interpreter: $DEMCTL_PYTHON; else /usr/bin/python3, where Debian's python3-matplotlib and
 // python3-h5py (scripts/install-deps) are importable, when it exists; else python3 on PATH.
 std::string PlotInterpreter();
 // Exit codes: 0 drawn; 2 usage (no input, not a result file); 7 the script is missing, cannot run,
 // or failed to draw (its message on stderr).
 int RunPlot(std::ostream& err, const PlotOptions& options);
+// Runs the plotting script `name` with `args` (stdout and stderr are demctl's), with the exit
+// codes of RunPlot; `action` prefixes demctl's own messages.
+int RunPlotScript(std::ostream& err, const std::string& action, const std::string& name,
+                  const std::vector<std::string>& args);
+
+// `demctl compare ID... -o DIR`: fetches each job's result into DIR/<id>.h5 (verified; a file
+// already there with the server's SHA-256 is kept), then runs client/plot/dem_compare.py on them:
+// the scene and /summary observables side by side on stdout, overlays of trajectories,
+// topography and profiles as PNGs in DIR.
+struct CompareOptions {
+  std::vector<std::string> ids;
+  std::string output_dir = ".";
+  bool json = false;  // the table as JSON (dem_compare.py --json)
+};
+int RunCompare(Context& ctx, const CompareOptions& options);
 
 // The bash completion script of `app` (demctl's whole command line): every subcommand and every
 // long flag, generated so that it stays current. `demctl completion bash` prints it; the build

@@ -138,7 +138,8 @@ struct Cli {
   dem::client::SweepOptions sweep_options;
   CLI::App *submit = nullptr, *status = nullptr, *list = nullptr, *watch = nullptr,
            *cancel = nullptr, *fetch = nullptr, *plot = nullptr, *del = nullptr, *sweep = nullptr,
-           *wait = nullptr, *completion = nullptr;
+           *wait = nullptr, *completion = nullptr, *compare = nullptr;
+  dem::client::CompareOptions compare_options;
   std::string completion_shell = "bash";
   double wait_timeout_s = 0;
 };
@@ -234,13 +235,29 @@ void AddJobCommands(CLI::App& app, Cli& c) {
 // fetch and plot: the commands about result files.
 void AddFileCommands(CLI::App& app, Cli& c) {
   c.fetch = app.add_subcommand(
-      "fetch", "download the HDF5 result, verified against the server's size and SHA-256");
+      "fetch",
+      "download the HDF5 result and its XDMF view (.xmf, for ParaView), each verified against "
+      "the server's size and SHA-256");
   c.fetch->add_option("id", c.fetch_options.id, "job id")->required();
   c.fetch->add_option("-o,--output", c.fetch_options.output, "output file; default ID.h5");
+  c.fetch->add_flag("!--no-xdmf", c.fetch_options.xdmf,
+                    "skip the XDMF view (ParaView) that fetch writes next to the output as .xmf");
 
   c.completion = app.add_subcommand(
       "completion", "print the bash completion script (source it, or see the installed copy)");
   c.completion->add_option("shell", c.completion_shell, "bash")->check(CLI::IsMember({"bash"}));
+
+  c.compare = app.add_subcommand(
+      "compare",
+      "fetch jobs' results into DIR and compare them: observables side by side, overlays of "
+      "trajectories, topography and profiles (PNGs)");
+  c.compare->add_option("ids", c.compare_options.ids, "job ids (two or more)")->required();
+  c.compare
+      ->add_option("-o,--output", c.compare_options.output_dir,
+                   "directory for the fetched files and the PNGs (created)")
+      ->capture_default_str();
+  c.compare->add_flag("--json", c.compare_options.json,
+                      "the observables as JSON, with the figures' paths");
 
   c.plot = app.add_subcommand(
       "plot",
@@ -333,6 +350,7 @@ int Dispatch(const Cli& c) {
   if (*c.cancel) return dem::client::RunCancel(ctx, c.id);
   if (*c.del) return dem::client::RunDelete(ctx, c.id);
   if (*c.fetch) return dem::client::RunFetch(ctx, c.fetch_options);
+  if (*c.compare) return dem::client::RunCompare(ctx, c.compare_options);
   return dem::client::kExitUsage;
 }
 
@@ -361,7 +379,7 @@ int main(int argc, char** argv) {
   }
   if (app.get_subcommands().empty()) {
     std::cerr << "demctl: no command given; expected submit, sweep, status, list, watch, wait, "
-                 "cancel, delete, fetch, plot or completion (see demctl --help)\n";
+                 "cancel, delete, fetch, compare, plot or completion (see demctl --help)\n";
     return dem::client::kExitUsage;
   }
   if (*c.completion) {  // local: no channel

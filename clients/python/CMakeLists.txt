@@ -16,6 +16,7 @@ add_custom_command(
           ${DEM_PYTHON} setup.py -q build_py --force --build-lib ${PY_LIB}
   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
   DEPENDS setup.py ${PY_SOURCES} ${PROJECT_SOURCE_DIR}/proto/dem/v1/dem.proto
+          ${PROJECT_SOURCE_DIR}/client/plot/dem_compare.py
   COMMENT "tumbler_dem: Python package and gRPC stubs")
 add_custom_target(tumbler_dem_python ALL DEPENDS ${PY_STAMP})
 

@@ -20,6 +20,8 @@ from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
 PROTO_DIR = Path(os.environ.get("DEM_PROTO_DIR", HERE.parent.parent / "proto"))
+# demctl compare's script, which tumbler_dem.compare runs too: one implementation for both.
+COMPARE_SCRIPT = HERE.parent.parent / "client" / "plot" / "dem_compare.py"
 PROTOC = os.environ.get("PROTOC", "/usr/bin/protoc")
 GRPC_PYTHON_PLUGIN = os.environ.get("GRPC_PYTHON_PLUGIN", "/usr/bin/grpc_python_plugin")
 # Where the stubs go inside the package.
@@ -67,6 +69,9 @@ class BuildPyWithStubs(build_py):
     def run(self):
         super().run()
         generate_stubs(Path(self.build_lib))
+        if not COMPARE_SCRIPT.is_file():
+            raise SystemExit(f"tumbler_dem: {COMPARE_SCRIPT} not found")
+        shutil.copy(COMPARE_SCRIPT, Path(self.build_lib) / "tumbler_dem" / "_compare.py")
 
 
 setup(

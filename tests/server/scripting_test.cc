@@ -255,5 +255,42 @@ TEST(Scripting, WaitWatchJsonHintsAndCompletion) {
   EXPECT_EQ(RunCommand("bash -n " + script).exit_code, 0);
 }
 
+TEST(Scripting, CompareFetchesAndPutsObservablesSideBySide) {
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1);
+  ASSERT_GT(demd.port(), 0);
+  const std::string tiny =
+      "--fill 0.05 --rpm 60 --d 8mm --threads 1 --settle-time 0.05s --warmup-revolutions 0 "
+      "--sample-revolutions 0.05 --fidelity fast";
+  CommandResult sweep = Demctl(demd.address(), "sweep --label cmp --roughness 0,6mm " + tiny);
+  ASSERT_EQ(sweep.exit_code, 0) << sweep.out;
+  std::vector<std::string> ids;
+  std::istringstream lines(sweep.out);
+  for (std::string id, rest; lines >> id && std::getline(lines, rest);) ids.push_back(id);
+  ASSERT_EQ(ids.size(), 2u) << sweep.out;
+  for (const std::string& id : ids) ASSERT_EQ(Demctl(demd.address(), "wait " + id).exit_code, 0);
+  const std::string out = dir / "cmp";
+  CommandResult cmp =
+      Demctl(demd.address(), "compare " + ids[0] + " " + ids[1] + " -o " + out + " 2>&1");
+  ASSERT_EQ(cmp.exit_code, 0) << cmp.out;
+  EXPECT_EQ(cmp.out.rfind("observable", 0), 0u) << cmp.out;
+  EXPECT_NE(cmp.out.find(ids[0]), std::string::npos) << cmp.out;
+  EXPECT_NE(cmp.out.find("\nspec.roughness "), std::string::npos) << cmp.out;
+  EXPECT_NE(cmp.out.find("0.006"), std::string::npos) << cmp.out;
+  EXPECT_NE(cmp.out.find("\nangle_of_repose_deg "), std::string::npos) << cmp.out;
+  for (const char* png :
+       {"compare_trajectories_top.png", "compare_topography.png", "compare_profiles.png"})
+    EXPECT_GT(std::filesystem::file_size(out + "/" + png), 1000u) << png;
+  // Again, as JSON: the fetched files are the server's, so they are kept, not fetched again.
+  const auto fetched = std::filesystem::last_write_time(out + "/" + ids[0] + ".h5");
+  CommandResult json =
+      Demctl(demd.address(), "compare " + ids[0] + " " + ids[1] + " -o " + out + " --json");
+  ASSERT_EQ(json.exit_code, 0) << json.out;
+  EXPECT_EQ(std::filesystem::last_write_time(out + "/" + ids[0] + ".h5"), fetched);
+  EXPECT_NE(json.out.find("\"figures\": ["), std::string::npos) << json.out;
+  EXPECT_NE(json.out.find("\"label\": \"" + ids[1] + "\""), std::string::npos) << json.out;
+  EXPECT_EQ(Demctl(demd.address(), "compare " + ids[0] + " 2>/dev/null").exit_code, 2);
+}
+
 }  // namespace
 }  // namespace dem

@@ -52,7 +52,8 @@ def test_trajectories_in_seed_order(result, result_file):
         for k, t in enumerate(result.trajectories):
             assert t.attrs["index"] == k
             assert t.attrs["start"][0] == pytest.approx(SEEDS_X[k])
-            path = g[str(k)][...]
+            path = g["path"][k, : g["length"][k]]
+            assert not np.isnan(path).any()
             for c, axis in enumerate("xyz"):
                 np.testing.assert_array_equal(t[axis].values, path[:, c])
                 assert t[axis].attrs["units"] == "m"

@@ -8,11 +8,13 @@
         result.fields.compacity.where(result.fields.valid).sel(x=0, method="nearest")
 
 `Client` and `Job` make the rpcs of proto/dem/v1/dem.proto (`dem_pb2` holds its messages);
-`open_result` reads a result file (docs/hdf5_layout.md) into xarray Datasets; errors from the server
+`open_result` reads a result file (docs/hdf5_layout.md) into xarray Datasets, `compare` puts several
+side by side (as `demctl compare`); errors from the server
 are `DemError`s (see `tumbler_dem.errors`).
 """
 from ._proto.dem.v1 import dem_pb2
 from .client import Client, Job, JobState
+from .compare import compare
 from .errors import (ChecksumError, DeadlineExceededError, DemError, FailedPreconditionError,
                      InvalidArgumentError, NotFoundError, PermissionDeniedError,
                      ResourceExhaustedError, SpecError, UnauthenticatedError, UnavailableError)
@@ -23,5 +25,5 @@ __all__ = [
     "ChecksumError", "Client", "DeadlineExceededError", "DemError", "FailedPreconditionError",
     "InvalidArgumentError", "Job", "JobState", "NotFoundError", "PermissionDeniedError",
     "ResourceExhaustedError", "Result", "SpecError", "UnauthenticatedError", "UnavailableError",
-    "build_spec", "dem_pb2", "open_result", "spec_field_names",
+    "build_spec", "compare", "dem_pb2", "open_result", "spec_field_names",
 ]

@@ -20,6 +20,7 @@ import grpc
 from ._proto.dem.v1 import dem_pb2, dem_pb2_grpc
 from .errors import (ChecksumError, DeadlineExceededError, DemError, SpecError,
                      from_rpc_error, make_error)
+from .compare import compare
 from .spec import build_spec
 
 # A watch or fetch stream gets this deadline and is then reopened where it stopped, so that no
@@ -209,6 +210,13 @@ class Client:
                 e.message = f"sweep {name!r} ({dict(zip(keys, combo))}), nothing queued: {e.message}"
                 raise
         return [Job(self, self._submit(request).job) for request in requests]
+
+    def compare(self, job_ids, out_dir=".") -> dict:
+        """Fetches each job's result into out_dir/<id>.h5 and compares them as `demctl compare`
+        does (tumbler_dem.compare): the observables side by side and the overlays' paths."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        return compare([self.job(i).fetch(out / f"{i}.h5") for i in job_ids], out)
 
     def _submit(self, request) -> dem_pb2.SubmitJobResponse:
         # A reply lost to a broken connection is retried with the same request_id.

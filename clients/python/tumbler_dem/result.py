@@ -145,19 +145,28 @@ def _fields(g: h5py.Group, summary: dict) -> xr.Dataset:
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
+# /trajectories per-trajectory datasets (format 2) and the attribute each becomes, with its unit.
+_TRAJECTORY_SCALARS = {"displacement": "displacement_m", "drift": "drift_m",
+                       "circulation_time": "circulation_time_s", "closure": "closure_m"}
+
+
 def _trajectories(g: h5py.Group) -> List[xr.Dataset]:
-    # Datasets named by the seed's index, read in numeric order (0, 1, 2, ..., 10), not by name.
-    indices = sorted((name for name, ds in g.items() if name.isdigit() and _is_data(ds)), key=int)
+    # Rows along the `trajectory` axis are in seed order; each path is padded with NaN to the
+    # longest, `length` says how many points are its own.
+    if "path" not in g:
+        return []
+    path, time, length = g["path"][...], g["time"][...], g["length"][...]
+    start = g["start"][...]
+    ends = [_value(e) for e in g["end"][...]]
     out = []
-    for name in indices:
-        ds = g[name]
-        path = ds[...].reshape(-1, 3)
-        units = _units(ds, "m")
-        attrs = _attrs(ds)
-        attrs["index"] = int(name)
-        out.append(xr.Dataset({axis: ("step", path[:, k], {"units": units})
-                               for k, axis in enumerate(COMPONENTS)},
-                              coords={"step": ("step", np.arange(len(path)), {"units": "1"})},
+    for k in range(path.shape[0]):
+        n = int(length[k])
+        attrs = {"index": k, "start": start[k], "end": ends[k]}
+        for name, key in _TRAJECTORY_SCALARS.items():
+            attrs[key] = float(g[name][k])
+        data = {axis: ("step", path[k, :n, c], {"units": "m"}) for c, axis in enumerate(COMPONENTS)}
+        data["time"] = ("step", time[k, :n], {"units": "s"})
+        out.append(xr.Dataset(data, coords={"step": ("step", np.arange(n), {"units": "1"})},
                               attrs=attrs))
     return out
 
