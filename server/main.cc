@@ -22,6 +22,7 @@
 
 #include "common/version.h"
 #include "server/auth.h"
+#include "server/available_cpus.h"
 #include "server/dem_service.h"
 #include "server/flag_values.h"
 #include "server/foreground_run.h"
@@ -194,12 +195,14 @@ int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
     return 1;
   }
   const std::string host = listen.substr(0, listen.rfind(':'));
+  const dem::CpuGrant cpus = dem::GrantedCpus();
   spdlog::info(
       "demd listening on {}:{} ({}, {}; data dir {}, {} workers, at most {:.3g} GiB "
-      "per job)",
+      "per job; {} CPUs granted by the {}, {} threads per job by default)",
       host, port, flags.tls_cert.empty() ? "plaintext" : "TLS",
       (*auth)->open() ? "no tokens: one local user" : "tokens", data_dir, workers,
-      options.max_job_memory_bytes / double(1 << 30));
+      options.max_job_memory_bytes / double(1 << 30), cpus.cpus, cpus.source,
+      options.limits.hardware_threads);
   if (!port_file.empty()) {
     std::ofstream(port_file + ".tmp") << port << "\n";
     std::rename((port_file + ".tmp").c_str(), port_file.c_str());

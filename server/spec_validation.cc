@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "core/scene/fidelity.h"
+#include "server/available_cpus.h"
 
 namespace dem {
 
@@ -371,6 +372,6 @@ v1::JobSpec EffectiveSpec(const SimConfig& c, const v1::JobSpec& spec) {
   return e;
 }
 
-int HardwareThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
+int HardwareThreads() { return GrantedCpus().cpus; }
 
 }  // namespace dem

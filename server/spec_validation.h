@@ -29,8 +29,8 @@ Status InvalidSpec(std::vector<FieldViolation> violations);
 StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& limits);
 
 // The JobSpec with every optional field set to the value the engine uses (what /spec records).
-// The cores of this machine (at least 1): a server's share of them per worker, `demd run`'s
-// default.
+// The CPUs this process was granted (server/available_cpus.h: affinity mask, OMP_NUM_THREADS,
+// SLURM_CPUS_PER_TASK; at least 1): a server's share of them per worker, `demd run`'s default.
 int HardwareThreads();
 
 v1::JobSpec EffectiveSpec(const SimConfig& config, const v1::JobSpec& spec);

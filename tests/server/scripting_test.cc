@@ -118,7 +118,7 @@ TEST(Scripting, DryRunQueuesNothingAndEstimatesFromMeasuredThroughput) {
   ASSERT_TRUE(Submit(*stub, req, &dry).ok());
   ASSERT_TRUE(dry.has_dry_run());
   EXPECT_FALSE(dry.has_job());
-  const v1::DryRun& d = dry.dry_run();
+  const v1::DryRun d = dry.dry_run();  // a copy: `dry` is reused below
   EXPECT_GT(d.particle_count(), 0);
   EXPECT_GT(d.total_steps(), 1000);
   EXPECT_EQ(d.estimated_particle_steps(), d.particle_count() * d.total_steps());
