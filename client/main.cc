@@ -240,6 +240,7 @@ void AddFileCommands(CLI::App& app, Cli& c) {
       "the server's size and SHA-256");
   c.fetch->add_option("id", c.fetch_options.id, "job id")->required();
   c.fetch->add_option("-o,--output", c.fetch_options.output, "output file; default ID.h5");
+  c.fetch->add_flag("--json", c.json, "one JSON line per file written: path, size_bytes, sha256");
   c.fetch->add_flag("!--no-xdmf", c.fetch_options.xdmf,
                     "skip the XDMF view (ParaView) that fetch writes next to the output as .xmf");
 

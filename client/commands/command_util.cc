@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include <google/protobuf/util/json_util.h>
@@ -52,6 +53,23 @@ int Fail(Context& ctx, std::string_view message, int code) {
 int FailStatus(Context& ctx, std::string_view action, const grpc::Status& status) {
   return Fail(ctx, std::string(action) + ": " + DescribeStatus(status, ctx.server, ctx.timeout_s),
               ExitCodeForStatus(status));
+}
+
+std::string JsonQuoted(std::string_view text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned char>(c));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
 }
 
 std::string ToJson(const google::protobuf::Message& message, bool one_line) {

@@ -28,6 +28,9 @@ int FailStatus(Context& ctx, std::string_view action, const grpc::Status& status
 // several lines, or on one line without a newline (NDJSON).
 std::string ToJson(const google::protobuf::Message& message, bool one_line = false);
 
+// `text` as a JSON string literal, quotes included (", \\ and control characters escaped).
+std::string JsonQuoted(std::string_view text);
+
 // A stream broken by the connection or by the server going away: worth resuming. demd ends open
 // streams with CANCELLED when it shuts down; we never cancel our own calls before reading ends.
 bool IsTransient(const grpc::Status& status);

@@ -158,7 +158,12 @@ int VerifyAndCommit(Context& ctx, const std::string& action, const std::string& 
                 kExitLocalIo);
   }
   dl.verified_sha = actual_sha;
-  ctx.out << target << ": " << dl.written << " bytes, sha256 " << actual_sha << " (verified)\n";
+  if (ctx.ndjson) {
+    ctx.out << "{\"path\":" << JsonQuoted(target) << ",\"size_bytes\":" << dl.written
+            << ",\"sha256\":\"" << actual_sha << "\",\"verified\":true}\n";
+  } else {
+    ctx.out << target << ": " << dl.written << " bytes, sha256 " << actual_sha << " (verified)\n";
+  }
   ctx.out.flush();
   return kExitOk;
 }

@@ -25,7 +25,8 @@ struct Downloaded {
   std::string sha256;  // of the file in place
 };
 
-// Prints "<target>: N bytes, sha256 H (verified)" on ctx.out, or the error on ctx.err.
+// Prints "<target>: N bytes, sha256 H (verified)" on ctx.out (with ctx.ndjson a JSON line with
+// path, size_bytes, sha256), or the error on ctx.err.
 Downloaded Download(Context& ctx, const DownloadSpec& spec);
 
 }  // namespace dem::client

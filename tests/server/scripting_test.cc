@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "common/sha256.h"
 #include "dem/v1/dem.grpc.pb.h"
 #include "google/rpc/error_details.pb.h"
 #include "google/rpc/status.pb.h"
@@ -236,6 +237,17 @@ TEST(Scripting, WaitWatchJsonHintsAndCompletion) {
   }
   EXPECT_GE(n, 3);
   EXPECT_NE(last.find("\"state\":\"JOB_STATE_SUCCEEDED\""), std::string::npos) << last;
+
+  // fetch --json: one line per file written, the result and its XDMF view.
+  const std::string fetched = dir / "r.h5";
+  CommandResult fetch = Demctl(demd.address(), "fetch " + id + " -o " + fetched + " --json");
+  ASSERT_EQ(fetch.exit_code, 0) << fetch.out;
+  EXPECT_EQ(std::count(fetch.out.begin(), fetch.out.end(), '\n'), 2) << fetch.out;
+  EXPECT_EQ(fetch.out.rfind("{\"path\":\"" + fetched + "\",\"size_bytes\":", 0), 0u) << fetch.out;
+  EXPECT_NE(fetch.out.find(".xmf\",\"size_bytes\":"), std::string::npos) << fetch.out;
+  EXPECT_NE(fetch.out.find("\"sha256\":\"" + *Sha256HexOfFile(fetched) + "\",\"verified\":true}"),
+            std::string::npos)
+      << fetch.out;
 
   // A bare number where a length is meant: a hint beside the server's range error.
   CommandResult slip = Demctl(demd.address(), "submit --fill 0.3 --rpm 15 --d 4 2>&1");
