@@ -90,6 +90,9 @@ dem::v1::JobSpec ParseSpecJson(std::string_view json, std::string_view source);
 // The --spec file (if any) first, then every given flag over it. Without --spec, --fill, --rpm and
 // --d are required. Ranges are left to the server. Throws UsageError.
 dem::v1::JobSpec BuildSpec(const SpecFlags& flags, std::istream* stdin_stream = nullptr);
+// "a,b,,c" -> {"a", "b", "", "c"}; "" -> {""}: empty items stay, for the caller to refuse. The
+// list flags (--trajectory-seeds-x) and demctl sweep's lists.
+std::vector<std::string> SplitCommas(const std::string& text);
 // Warnings for bare numbers that are surely a unit slip: "--d 4 has no unit, so it is 4 m: did
 // you mean 4mm?". Lengths without a unit are metres; these are far outside their range in metres.
 std::vector<std::string> UnitSlipHints(const SpecFlags& flags);

@@ -25,20 +25,12 @@ void SetNumber(const std::optional<std::string>& text, std::string_view flag, Di
   if (text) set(ParseQuantity(*text, dimension, flag));
 }
 
-std::vector<std::string> Split(const std::string& text) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  for (size_t comma; (comma = text.find(',', start)) != std::string::npos; start = comma + 1)
-    out.push_back(text.substr(start, comma - start));
-  out.push_back(text.substr(start));
-  return out;
-}
-
 // A comma-separated list of lengths into `add` (throws UsageError naming the flag and item).
 template <typename Add>
 void SetLengths(const std::optional<std::string>& text, const std::string& flag, Add&& add) {
   if (!text) return;
-  for (const std::string& item : Split(*text)) add(ParseQuantity(item, Dimension::kLength, flag));
+  for (const std::string& item : SplitCommas(*text))
+    add(ParseQuantity(item, Dimension::kLength, flag));
 }
 
 void SetObservables(const SpecFlags& f, dem::v1::OutputSpec& o) {
@@ -66,6 +58,15 @@ void SetObservables(const SpecFlags& f, dem::v1::OutputSpec& o) {
 }
 
 }  // namespace
+
+std::vector<std::string> SplitCommas(const std::string& text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  for (size_t comma; (comma = text.find(',', start)) != std::string::npos; start = comma + 1)
+    out.push_back(text.substr(start, comma - start));
+  out.push_back(text.substr(start));
+  return out;
+}
 
 JobSpec ParseSpecJson(std::string_view json, std::string_view source) {
   JobSpec spec;
@@ -168,7 +169,7 @@ std::vector<std::string> UnitSlipHints(const SpecFlags& f) {
   std::vector<std::string> hints;
   for (const auto& [flag, text, above, unit] : lengths) {
     if (!text || text->empty()) continue;
-    for (const std::string& item : Split(*text)) {
+    for (const std::string& item : SplitCommas(*text)) {
       if (item.find_first_not_of("0123456789.+-eE") != std::string::npos) continue;  // has a unit
       char* end = nullptr;
       const double v = std::strtod(item.c_str(), &end);

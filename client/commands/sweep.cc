@@ -3,7 +3,6 @@
 #include "client/commands.h"
 
 #include <ctime>
-#include <sstream>
 
 #include "client/commands/command_util.h"
 #include "client/job_format.h"
@@ -44,15 +43,6 @@ const std::vector<std::pair<const char*, Flag>>& SweepableFlags() {
   return flags;
 }
 
-std::vector<std::string> SplitList(const std::string& text) {
-  std::vector<std::string> out;
-  std::string item;
-  std::istringstream in(text);
-  while (std::getline(in, item, ',')) out.push_back(item);
-  if (!text.empty() && text.back() == ',') out.push_back("");
-  return out;
-}
-
 // A sweep of more jobs than this is a typo more often than a plan (the server's queue quota is
 // 100 per user by default).
 constexpr size_t kMaxSweepJobs = 1000;
@@ -67,7 +57,7 @@ std::vector<Point> Expand(const SpecFlags& base) {
   std::vector<Point> points{{base, ""}};
   for (const auto& [name, member] : SweepableFlags()) {
     if (!(base.*member)) continue;
-    const std::vector<std::string> values = SplitList(*(base.*member));
+    const std::vector<std::string> values = SplitCommas(*(base.*member));
     for (const std::string& v : values)
       if (v.empty()) throw UsageError(std::string("--") + name + ": empty item in the list");
     if (values.size() > 1 && points.size() * values.size() > kMaxSweepJobs) {
