@@ -328,7 +328,7 @@ const JobQueue::Entry* JobQueue::FindFinishedTwin(const std::string& spec_sha256
   for (const auto& [n, e] : jobs_) {
     const v1::Job& j = e->job;
     std::error_code ec;
-    if (j.state() == v1::JOB_STATE_SUCCEEDED && j.spec_sha256() == spec_sha256 &&
+    if (!e->deleting && j.state() == v1::JOB_STATE_SUCCEEDED && j.spec_sha256() == spec_sha256 &&
         j.engine_build() == EngineBuildId() && std::filesystem::exists(ResultPath(j.id()), ec))
       return e.get();
   }
@@ -454,12 +454,13 @@ StatusOr<int64_t> JobQueue::Delete(const std::string& id, const Caller& caller) 
     auto found = Find(id, caller);
     if (!found.ok()) return found.status();
     entry = *found;
+    if (entry->deleting) return NoSuchJob(id);
     if (!IsTerminal(entry->job.state())) {
       return FailedPrecondition("job " + id + " is " + v1::JobState_Name(entry->job.state()) +
                                 ": cancel it before deleting it");
     }
     if (Status s = store_->Delete(id); !s.ok()) return s;
-    jobs_.erase(JobNumber(id));
+    entry->deleting = true;
   }
   entry->log->Close();
   int64_t freed = 0;
@@ -468,6 +469,10 @@ StatusOr<int64_t> JobQueue::Delete(const std::string& id, const Caller& caller) 
     std::error_code ec;
     const auto size = std::filesystem::file_size(path, ec);
     if (!ec && std::filesystem::remove(path, ec)) freed += static_cast<int64_t>(size);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    jobs_.erase(JobNumber(id));
   }
   spdlog::info("job {} deleted by {} ({} bytes freed)", id, caller.user, freed);
   return freed;

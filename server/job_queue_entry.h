@@ -18,6 +18,9 @@ struct JobQueue::Entry {
   SimConfig config;
   std::shared_ptr<EventLog> log;
   std::atomic<bool> cancel_requested{false};
+  // Set under mu_ once Delete has taken the job: its files go before the record leaves the map,
+  // so a caller who sees NOT_FOUND never finds the files still there.
+  bool deleting = false;
 };
 
 // The caller of the overloads without one: tests and `demd run`.
