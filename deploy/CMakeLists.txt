@@ -8,3 +8,7 @@ install(CODE "
                  \"${CMAKE_CURRENT_BINARY_DIR}/demd.service\" @ONLY)
 ")
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/demd.service DESTINATION ${DEM_SYSTEMD_UNIT_DIR})
+# demd-health: the gRPC health probe of the container HEALTHCHECK (health/demd-health.cc).
+add_executable(demd-health health/demd-health.cc)
+target_link_libraries(demd-health PRIVATE gRPC::grpc++)
+install(TARGETS demd-health RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

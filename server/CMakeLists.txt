@@ -1,6 +1,7 @@
 # dem_server: spec validation, job store, job queue, service handler, result writer (everything of
 # demd but main). demd: the daemon and its `run` foreground mode.
-file(GLOB DEM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+file(GLOB DEM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/slurm/*.cc)
 list(REMOVE_ITEM DEM_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 add_library(dem_server STATIC ${DEM_SERVER_SOURCES})
 target_include_directories(dem_server PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_C_INCLUDE_DIRS})

@@ -15,6 +15,7 @@
 
 #include "server/job_checkpointer.h"
 #include "server/job_runner.h"
+#include "server/run_events.h"
 #include "server/spec_validation.h"
 
 namespace dem {
@@ -35,9 +36,15 @@ void InstallStopHandler() {
 // Logs progress once per engine report; saves checkpoints when asked to.
 class ConsoleObserver : public RunObserver {
  public:
-  explicit ConsoleObserver(JobCheckpointer* checkpointer) : checkpointer_(checkpointer) {}
+  ConsoleObserver(JobCheckpointer* checkpointer, EventFileWriter* events)
+      : checkpointer_(checkpointer), events_(events) {}
 
   void OnProgress(const RunProgress& p) override {
+    if (events_ != nullptr) {
+      v1::JobEvent ev;
+      *ev.mutable_progress() = last_ = ProgressToProto(p);
+      events_->Write(ev);
+    }
     static const char* kPhase[] = {"?", "settling", "warmup", "sampling"};
     spdlog::info(
         "{:9} step {}/{} t={:.4f}s rev={:.3f} {:.3g} particle-steps/s KE={:.3e} J overlap={:.4f}",
@@ -45,6 +52,11 @@ class ConsoleObserver : public RunObserver {
         p.particle_steps_per_second, p.kinetic_energy_j, p.max_overlap_ratio);
   }
   void OnFrame(const FieldFrame& f) override {
+    if (events_ != nullptr) {
+      v1::JobEvent ev;
+      *ev.mutable_frame() = FrameToProto(f);
+      events_->Write(ev);
+    }
     spdlog::info(
         "frame: window [{:.3f}, {:.3f}] s, {} samples, angle {:.2f} deg, flowing layer "
         "{:.4f} m, surface speed {:.3f} m/s",
@@ -64,9 +76,19 @@ class ConsoleObserver : public RunObserver {
   }
   // Whether the last save came after the stop signal (the file then holds where the run stopped).
   bool SavedAfterSignal() const { return saved_after_signal_ > 0; }
+  // The last progress with phase WRITING, for the events file.
+  void Writing() {
+    if (events_ == nullptr) return;
+    v1::JobEvent ev;
+    last_.set_phase(v1::PHASE_WRITING);
+    *ev.mutable_progress() = last_;
+    events_->Write(ev);
+  }
 
  private:
   JobCheckpointer* checkpointer_;
+  EventFileWriter* events_;
+  v1::Progress last_;
   int64_t saved_after_signal_ = 0;
 };
 
@@ -107,7 +129,7 @@ int RunForeground(const ForegroundOptions& o) {
   std::unique_ptr<CheckpointReader> resume;
   if (!o.checkpoint_path.empty()) {
     checkpointer = std::make_unique<JobCheckpointer>(o.checkpoint_path, o.checkpoint_interval_s,
-                                                     "run", *spec, *config);
+                                                     o.job_id, *spec, *config);
     resume = checkpointer->OpenForResume();
     if (!checkpointer->rejected().empty()) {
       std::fprintf(stderr,
@@ -120,9 +142,20 @@ int RunForeground(const ForegroundOptions& o) {
       spdlog::info("resuming {} from step {} (resume {})", o.checkpoint_path,
                    checkpointer->last_step(), checkpointer->resumes());
   }
+  std::unique_ptr<EventFileWriter> events;
+  if (!o.events_path.empty()) {
+    auto opened = EventFileWriter::Open(o.events_path);
+    if (!opened.ok()) {
+      std::fprintf(stderr, "demd run: --events: %s\n", opened.status().message().c_str());
+      return kRunUsage;
+    }
+    events = std::move(*opened);
+  }
   InstallStopHandler();
-  ConsoleObserver observer(checkpointer.get());
+  ConsoleObserver observer(checkpointer.get(), events.get());
   RunJobOptions run;
+  run.writing = [&] { observer.Writing(); };
+  run.job_id = o.job_id;
   run.resumes = checkpointer ? checkpointer->resumes() : 0;
   run.resume = resume.get();
   auto info = RunJobToFile(*spec, *config, o.out_path, &observer, run);

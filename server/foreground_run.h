@@ -27,6 +27,10 @@ struct ForegroundOptions {
   int64_t max_wall_particles = 3'000'000;
   std::string checkpoint_path;         // empty: no checkpoints
   double checkpoint_interval_s = 600;  // wall time between checkpoints
+  // Appends each progress report and frame as a JobEvent JSON line (run_events.h); empty: none.
+  // The Slurm backend of demd streams a batch job's progress to watchers through this file.
+  std::string events_path;
+  std::string job_id = "run";  // in /provenance and the checkpoint (demd's id of a batch job)
 };
 
 // Installs the SIGTERM/SIGINT handler, runs the job, returns the exit code.

@@ -23,6 +23,7 @@
 #include "server/job_queue_entry.h"
 #include "server/job_runner.h"
 #include "server/provenance.h"
+#include "server/run_events.h"
 #include "server/xdmf.h"
 
 namespace dem {
@@ -56,19 +57,7 @@ class JobQueue::Observer : public RunObserver {
   void OnProgress(const RunProgress& p) override {
     v1::JobEvent ev;
     v1::Progress* out = ev.mutable_progress();
-    out->set_phase(static_cast<v1::Phase>(p.phase));
-    out->set_step(p.step);
-    out->set_total_steps(p.total_steps);
-    out->set_simulated_time_s(p.simulated_time_s);
-    out->set_wall_time_s(p.wall_time_s);
-    const double rate = p.step > 0 ? p.wall_time_s / static_cast<double>(p.step) : 0.0;
-    out->set_eta_s(p.step > 0
-                       ? rate * static_cast<double>(std::max<int64_t>(0, p.total_steps - p.step))
-                       : -1.0);
-    out->set_particle_steps_per_second(p.particle_steps_per_second);
-    out->set_kinetic_energy_j(p.kinetic_energy_j);
-    out->set_max_overlap_ratio(p.max_overlap_ratio);
-    out->set_revolutions(p.revolutions);
+    *out = ProgressToProto(p);
     v1::Job snapshot;
     {
       std::lock_guard<std::mutex> lock(queue_->mu_);
@@ -83,19 +72,7 @@ class JobQueue::Observer : public RunObserver {
 
   void OnFrame(const FieldFrame& f) override {
     v1::JobEvent ev;
-    v1::MeanFieldFrame* out = ev.mutable_frame();
-    out->set_window_start_s(f.window_start_s);
-    out->set_window_end_s(f.window_end_s);
-    out->set_samples(f.samples);
-    out->set_angle_of_repose_deg(f.angle_of_repose_deg);
-    out->set_flowing_layer_thickness_m(f.flowing_layer_thickness_m);
-    out->set_surface_speed_m_s(f.surface_speed_m_s);
-    out->set_slice_ny(f.slice_ny);
-    out->set_slice_nz(f.slice_nz);
-    out->set_slice_cell(f.slice_cell);
-    out->mutable_slice_compacity()->Add(f.slice_compacity.begin(), f.slice_compacity.end());
-    out->mutable_slice_vy()->Add(f.slice_vy.begin(), f.slice_vy.end());
-    out->mutable_slice_vz()->Add(f.slice_vz.begin(), f.slice_vz.end());
+    *ev.mutable_frame() = FrameToProto(f);
     std::lock_guard<std::mutex> lock(queue_->mu_);
     queue_->PushEvent(*entry_, std::move(ev));
   }
@@ -150,8 +127,24 @@ StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
     } else if (config.ok()) {
       entry->config = *config;
     }
-    if (job.state() == v1::JOB_STATE_RUNNING) q->RecoverCrashed(job);
-    if (job.state() == v1::JOB_STATE_QUEUED) {
+    // A job in Slurm kept running while no demd was up: follow it again, from its events file's
+    // current end (watchers resume from the stored event numbering).
+    const bool in_slurm = !IsTerminal(job.state()) && !job.batch_job_id().empty();
+    if (in_slurm && q->options_.backend == JobQueueOptions::Backend::kSlurm) {
+      std::error_code size_ec;
+      const auto size = std::filesystem::file_size(
+          FilesOf(std::filesystem::absolute(q->options_.data_dir).string(), job.id()).events,
+          size_ec);
+      entry->events_offset = size_ec ? 0 : static_cast<int64_t>(size);
+    } else if (in_slurm) {
+      spdlog::warn("job {} was handed to Slurm as job {}: run here instead; scancel that one",
+                   job.id(), job.batch_job_id());
+      job.clear_batch_job_id();
+      if (job.state() == v1::JOB_STATE_RUNNING) q->RecoverCrashed(job);
+    } else if (job.state() == v1::JOB_STATE_RUNNING) {
+      q->RecoverCrashed(job);
+    }
+    if (job.state() == v1::JOB_STATE_QUEUED && job.batch_job_id().empty()) {
       job.clear_progress();  // the last attempt's; the next one reports its own
       q->pending_.push_back(JobNumber(job.id()));
       ++requeued;
@@ -202,9 +195,15 @@ JobQueue::~JobQueue() { Shutdown(); }
 
 void JobQueue::Start() {
   std::lock_guard<std::mutex> lock(mu_);
-  if (!workers_.empty() || shutting_down_) return;
-  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  if (!workers_.empty() || slurm_thread_.joinable() || shutting_down_) return;
   if (options_.retain_days > 0) janitor_ = std::thread([this] { JanitorLoop(); });
+  if (options_.backend == JobQueueOptions::Backend::kSlurm) {
+    slurm_thread_ = std::thread([this] { SlurmLoop(); });
+    spdlog::info("Slurm backend: jobs run as sbatch of {}, {} threads per job by default",
+                 options_.slurm.demd_path, options_.limits.hardware_threads);
+    return;
+  }
+  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
   spdlog::info("{} workers, {} threads per job", options_.workers,
                options_.limits.hardware_threads);
 }
@@ -222,6 +221,7 @@ void JobQueue::Shutdown() {
   for (std::thread& t : workers_) t.join();
   workers_.clear();
   if (janitor_.joinable()) janitor_.join();
+  if (slurm_thread_.joinable()) slurm_thread_.join();  // jobs in Slurm go on; the next demd follows
   std::lock_guard<std::mutex> lock(mu_);
   for (auto& [n, e] : jobs_) e->log->Close();  // watchers: UNAVAILABLE, resume elsewhere
 }
@@ -437,7 +437,8 @@ StatusOr<v1::Job> JobQueue::Cancel(const std::string& id, const Caller& caller) 
                               v1::JobState_Name(e.job.state()) + ")");
   }
   e.cancel_requested = true;
-  if (e.job.state() == v1::JOB_STATE_QUEUED) {
+  // A job already in Slurm ends when scancel has acted (job_queue_slurm.cc).
+  if (e.job.state() == v1::JOB_STATE_QUEUED && e.job.batch_job_id().empty()) {
     const int64_t n = JobNumber(id);
     pending_.erase(std::remove(pending_.begin(), pending_.end(), n), pending_.end());
     SetState(e, v1::JOB_STATE_CANCELLED, "cancelled while queued");

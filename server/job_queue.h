@@ -23,6 +23,7 @@
 #include "server/event_log.h"
 #include "server/job_checkpointer.h"
 #include "server/job_store.h"
+#include "server/slurm/slurm_batch.h"
 #include "server/spec_validation.h"
 
 namespace dem {
@@ -60,6 +61,11 @@ struct JobQueueOptions {
   // Settled beds shared between jobs that differ only in rpm, warm-up or window
   // (DATA_DIR/beds/<SettledBedKey>.h5): such a job skips settling, bit-identically.
   bool share_settled_beds = true;
+  // Where jobs run: on this server's worker threads, or as Slurm batch jobs of `demd run` on the
+  // shared data dir (server/job_queue_slurm.cc; docs/scale.md).
+  enum class Backend { kLocal, kSlurm };
+  Backend backend = Backend::kLocal;
+  SlurmOptions slurm;
 };
 
 class JobQueue {
@@ -191,6 +197,21 @@ class JobQueue {
   // The largest job number of a file in results/ or checkpoints/ (0: none).
   int64_t LargestIdOnDisk() const;
 
+  // The Slurm backend (job_queue_slurm.cc). Pending jobs are handed to sbatch (a sweep's as one
+  // array) and followed with squeue until they end; the batch job's events file feeds watchers.
+  void SlurmLoop();
+  void SlurmSubmitPending();
+  // Submits one batch job (or array) for `entries` (all of one owner and thread count).
+  void SlurmSubmit(const std::vector<std::shared_ptr<Entry>>& entries);
+  void SlurmPoll();
+  // Reads the batch job's new events into the job's log. Requires mu_.
+  void SlurmReadEvents(Entry& entry);
+  // The batch job of `entry` has ended, or Slurm lost it (`slurm_state` empty): records the
+  // outcome, or queues the job again to resume from its checkpoint. Requires mu_.
+  void SlurmFinish(Entry& entry, const std::string& slurm_state, const std::string& reason);
+  void SlurmResubmit(Entry& entry, const std::string& why, bool counts_as_crash);
+  std::string SlurmScriptPath() const;
+
   JobQueueOptions options_;
   std::unique_ptr<JobStore> store_;
 
@@ -204,6 +225,7 @@ class JobQueue {
   std::vector<std::thread> workers_;
   std::thread janitor_;
   std::condition_variable janitor_cv_;
+  std::thread slurm_thread_;
   // Runs watchers' wake-ups. Logs push to it only while the queue runs; destroyed first (last
   // member), it delivers what Shutdown's closing of the logs queued, then joins.
   std::unique_ptr<Notifier> notifier_;

@@ -9,9 +9,11 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
@@ -32,6 +34,7 @@
 #include "server/job_runner.h"
 #include "server/result_writer.h"
 #include "server/spec_validation.h"
+#include "server/subprocess.h"
 
 namespace {
 
@@ -44,6 +47,8 @@ struct ServeFlags {
   std::string tls_cert, tls_key, tls_client_ca, tokens;
   bool insecure = false;
   std::string max_job_memory;  // empty: 80% of the physical memory / workers
+  std::string backend = "local";
+  std::string slurm_max_time = "7d", slurm_signal_margin = "2min", slurm_poll_interval = "2s";
   dem::JobQueueOptions queue;  // data_dir defaults to demd-data (AddServeCommand)
 };
 
@@ -136,6 +141,45 @@ bool CheckExposure(const ServeFlags& f) {
   return true;
 }
 
+// The --slurm-* flags into options; false (logged) on a bad value.
+bool SlurmFlags(const ServeFlags& f, dem::SlurmOptions& o) {
+  for (const auto& [flag, text, out] :
+       {std::tuple{"--slurm-max-time", &f.slurm_max_time, &o.max_time_s},
+        std::tuple{"--slurm-signal-margin", &f.slurm_signal_margin, &o.signal_margin_s},
+        std::tuple{"--slurm-poll-interval", &f.slurm_poll_interval, &o.poll_interval_s}}) {
+    auto seconds = dem::ParseDurationSeconds(*text);
+    if (!seconds.ok()) {
+      spdlog::critical("{}: {}", flag, seconds.status().message());
+      return false;
+    }
+    *out = *seconds;
+  }
+  if (o.max_time_s < 60) {
+    spdlog::critical("--slurm-max-time {}: Slurm's time limits are whole minutes, at least 1min",
+                     f.slurm_max_time);
+    return false;
+  }
+  if (o.signal_margin_s >= o.max_time_s) {
+    spdlog::critical("--slurm-signal-margin {} must be shorter than --slurm-max-time {}",
+                     f.slurm_signal_margin, f.slurm_max_time);
+    return false;
+  }
+  if (o.demd_path.empty()) {
+    // This very binary: batch jobs run the demd that accepted the job (same engine build).
+    std::error_code ec;
+    o.demd_path = std::filesystem::canonical("/proc/self/exe", ec).string();
+  }
+  for (const std::string& cmd : {o.sbatch, o.squeue, o.scancel}) {
+    auto found = dem::RunCommand({cmd, "--version"}, 30);
+    if (!found.ok() || found->exit_code != 0) {
+      spdlog::critical("--backend slurm: `{} --version` failed ({}); is Slurm installed here?", cmd,
+                       found.ok() ? found->err : found.status().message());
+      return false;
+    }
+  }
+  return true;
+}
+
 int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
   const std::string& data_dir = flags.queue.data_dir;
   const std::string& port_file = flags.port_file;
@@ -160,10 +204,17 @@ int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
   dem::JobQueueOptions options = flags.queue;
   options.checkpoint_interval_s = checkpoint_interval_s;
   options.share_settled_beds = !flags.no_bed_sharing;
-  // Each job's default share of the cores, so that N workers never oversubscribe them.
-  options.limits.hardware_threads = std::max(1, dem::HardwareThreads() / workers);
+  const bool slurm = flags.backend == "slurm";
+  // Each job's default share of the cores, so that N workers never oversubscribe them; with
+  // Slurm each job has its own allocation (--cpus-per-task).
+  const int share = slurm ? 1 : workers;
+  options.limits.hardware_threads = std::max(1, dem::HardwareThreads() / share);
   const double physical = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * sysconf(_SC_PAGESIZE);
-  options.max_job_memory_bytes = 0.8 * physical / workers;
+  options.max_job_memory_bytes = 0.8 * physical / share;
+  if (slurm) {
+    options.backend = dem::JobQueueOptions::Backend::kSlurm;
+    if (!SlurmFlags(flags, options.slurm)) return 2;
+  }
   if (!flags.max_job_memory.empty()) {
     auto bytes = dem::ParseByteSize(flags.max_job_memory);
     if (!bytes.ok()) {
@@ -287,6 +338,29 @@ void AddServeCommand(CLI::App* serve, ServeFlags& f) {
   serve->add_flag("--no-bed-sharing", f.no_bed_sharing,
                   "Do not share settled beds between jobs (DATA_DIR/beds/; on by default)");
   serve
+      ->add_option("--backend", f.backend,
+                   "Where jobs run: local (worker threads) or slurm (sbatch)")
+      ->check(CLI::IsMember({"local", "slurm"}))
+      ->capture_default_str();
+  dem::SlurmOptions& sl = f.queue.slurm;
+  serve->add_option("--slurm-partition", sl.partition, "sbatch --partition (default: Slurm's)");
+  serve->add_option("--slurm-account", sl.account, "sbatch --account (default: the user's)");
+  serve->add_option("--slurm-sbatch-arg", sl.extra_args,
+                    "Extra sbatch argument, repeatable, e.g. --slurm-sbatch-arg=--qos=long");
+  serve->add_option(
+      "--slurm-demd", sl.demd_path,
+      "demd binary the batch jobs run, on the shared file system (default: this one)");
+  serve
+      ->add_option("--slurm-max-time", f.slurm_max_time,
+                   "Cap of a batch job's time limit (the job is resubmitted to resume after it)")
+      ->capture_default_str();
+  serve
+      ->add_option("--slurm-signal-margin", f.slurm_signal_margin,
+                   "Before its time limit a batch job is told to checkpoint (sbatch --signal)")
+      ->capture_default_str();
+  serve->add_option("--slurm-poll-interval", f.slurm_poll_interval, "Between squeue polls")
+      ->capture_default_str();
+  serve
       ->add_option("--checkpoint-interval", f.checkpoint_interval,
                    "Wall time between checkpoints of a running job (e.g. 30s, 10min, 2h)")
       ->capture_default_str();
@@ -313,6 +387,11 @@ void AddRunCommand(CLI::App* run, dem::ForegroundOptions& fg, std::string& inter
   run->add_option("--checkpoint-interval", interval,
                   "Wall time between checkpoints (e.g. 30s, 10min, 2h)")
       ->capture_default_str();
+  run->add_option("--job-id", fg.job_id, "Job id in the result's /provenance and the checkpoint")
+      ->capture_default_str();
+  run->add_option("--events", fg.events_path,
+                  "Append each progress report and mean-field frame to this file as a JobEvent "
+                  "JSON line (how a Slurm batch job streams progress to demd)");
   run->add_flag("--unchecked-fidelity", fg.unchecked_fidelity,
                 "Benchmarks only: run a collision time or dt_fraction that submission would refuse "
                 "as unstable (bench/stability_sweep.py); the runtime guards still stop it");

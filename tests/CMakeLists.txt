@@ -51,3 +51,16 @@ add_test(NAME layering COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layering ${PR
 # `cmake --install` into a fresh prefix; the installed demd and demctl (plot included) alone.
 add_test(NAME install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# demd --backend slurm against a one-node Slurm that the script starts in a temp dir (root only;
+# skipped elsewhere): array, watch, cancel, restart, fetch and a time-limit resume.
+if(TARGET demd AND TARGET demd-health)
+  # The container's health probe against a real demd: SERVING, then unreachable once it stopped.
+  add_test(NAME health_probe COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/health_probe_test.sh
+    $<TARGET_FILE:demd> $<TARGET_FILE:demd-health>)
+  set_tests_properties(health_probe PROPERTIES TIMEOUT 120)
+endif()
+if(TARGET demd AND TARGET demctl)
+  add_test(NAME slurm_backend COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_backend_test.sh
+    $<TARGET_FILE:demd> $<TARGET_FILE:demctl>)
+  set_tests_properties(slurm_backend PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS slurm)
+endif()
