@@ -223,6 +223,7 @@ std::string FormatJobSummary(const Job& job) {
   row("created", FormatUnixTime(job.created_unix_s()));
   if (job.started_unix_s() > 0) row("started", FormatUnixTime(job.started_unix_s()));
   if (job.finished_unix_s() > 0) row("finished", FormatUnixTime(job.finished_unix_s()));
+  if (!job.batch_job_id().empty()) row("slurm job", job.batch_job_id());
   if (job.attempts() > 1) row("attempts", std::to_string(job.attempts()));
   if (job.resumes() > 0) row("resumes", std::to_string(job.resumes()) + " (from its checkpoint)");
   if (job.settled_bed_reused()) row("settling", "skipped (settled bed of an earlier job reused)");

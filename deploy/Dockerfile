@@ -34,17 +34,15 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
-# Only the two programs are compiled (not bench/ nor the Python client's stubs); `cmake --install`
+# Only the three programs are compiled (not bench/ nor the Python client's stubs); `cmake --install`
 # then writes them, demctl's bash completion, the plot scripts and the systemd unit.
 ARG DEM_ISA=x86-64-v3
 ARG DEM_GIT_COMMIT=unknown
 ARG BUILD_JOBS=
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
       -DCMAKE_INSTALL_PREFIX=/usr/local -DDEM_ISA=${DEM_ISA} -DDEM_GIT_COMMIT=${DEM_GIT_COMMIT} \
- && cmake --build /build --target demd demctl ${BUILD_JOBS:+--parallel ${BUILD_JOBS}} \
+ && cmake --build /build --target demd demctl demd-health ${BUILD_JOBS:+--parallel ${BUILD_JOBS}} \
  && DESTDIR=/out cmake --install /build --strip \
- && g++ -O2 -std=c++17 -s deploy/health/demd-health.cc -o /out/usr/local/bin/demd-health \
-      $(pkg-config --cflags --libs grpc++) \
  && /out/usr/local/bin/demd --version
 
 # ---------------------------------------------------------------------------------------------

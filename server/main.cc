@@ -48,7 +48,7 @@ struct ServeFlags {
   bool insecure = false;
   std::string max_job_memory;  // empty: 80% of the physical memory / workers
   std::string backend = "local";
-  std::string slurm_max_time = "7d", slurm_signal_margin = "2min", slurm_poll_interval = "2s";
+  std::string slurm_max_time = "168h", slurm_signal_margin = "2min", slurm_poll_interval = "2s";
   dem::JobQueueOptions queue;  // data_dir defaults to demd-data (AddServeCommand)
 };
 

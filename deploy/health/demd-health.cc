@@ -14,7 +14,7 @@
 // Exit: 0 SERVING; 1 any other status (NOT_SERVING while demd drains on SIGTERM); 2 usage or
 // unreadable file; 3 unreachable or no answer in time; 4 any other RPC error.
 //
-// Build: g++ -O2 -std=c++17 demd-health.cc -o demd-health $(pkg-config --cflags --libs grpc++)
+// Built and installed with demd (deploy/CMakeLists.txt); tested by tests/health_probe_test.sh.
 #include <grpcpp/create_channel.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
