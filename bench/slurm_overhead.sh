@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # What the Slurm backend costs against the local one, on this machine: a one-node Slurm
 # (tests/slurm/slurm_cluster.sh) and demd serve with each backend in turn, the same jobs.
-#   1. one job alone: wall time from `demctl submit` to `demctl wait` returning (latency);
+#   1. one job alone: from its creation to the moment demd recorded its end (latency);
 #   2. N jobs submitted at once (one thread each; local: --workers = CPUs): makespan, jobs/min.
 # Per-job overhead = the difference of the latencies. Root only (it starts the daemons).
 # Usage: bench/slurm_overhead.sh BUILD_DIR [N=8] [REVOLUTIONS=0.5]
@@ -23,10 +23,23 @@ slurm_up "$tmp/cluster" >/dev/null
 cpus=$(nproc)
 spec=(--fill 0.05 --d 8mm --rpm 60 --settle-time 50ms --warmup-revolutions 0 --threads 1
   --sample-revolutions "$revs")
-now() { date +%s.%N; }
+
+# Times from the server's own records (created, finished: when demd saw the job end), not from
+# demctl wait, which polls with a growing pause.
+times() {  # ids... -> "first_created last_finished"
+  local id
+  for id in "$@"; do "$demctl" status --json "$id"; done | /usr/bin/python3 -c '
+import json, sys
+dec, text, jobs = json.JSONDecoder(), sys.stdin.read(), []
+while text.strip():
+    job, end = dec.raw_decode(text.strip())
+    jobs.append(job)
+    text = text.strip()[end:]
+print(min(j["created_unix_s"] for j in jobs), max(j["finished_unix_s"] for j in jobs))'
+}
 
 run_backend() {  # backend -> prints "latency makespan"
-  local backend=$1 dir=$tmp/$1 t0 t1 t2 ids=() i
+  local backend=$1 dir=$tmp/$1 one ids=() i a b c d
   rm -f "$tmp/port"
   local extra=(--workers "$cpus")
   [[ $backend == slurm ]] && extra=(--backend slurm --slurm-poll-interval 1s)
@@ -35,16 +48,16 @@ run_backend() {  # backend -> prints "latency makespan"
   pid=$!
   for _ in $(seq 100); do [[ -s $tmp/port ]] && break; sleep 0.1; done
   export DEMCTL_SERVER=127.0.0.1:$(cat "$tmp/port")
-  t0=$(now)
-  "$demctl" wait "$("$demctl" submit "${spec[@]}" --seed 100)" >/dev/null
-  t1=$(now)
+  one=$("$demctl" submit "${spec[@]}" --seed 100)
+  "$demctl" wait "$one" >/dev/null
   for i in $(seq "$n"); do ids+=("$("$demctl" submit "${spec[@]}" --seed "$i")"); done
   for i in "${ids[@]}"; do "$demctl" wait "$i" >/dev/null; done
-  t2=$(now)
+  read -r a b < <(times "$one")
+  read -r c d < <(times "${ids[@]}")
   kill -TERM "$pid"
   wait "$pid" || true
   pid=""
-  echo "$t0 $t1 $t2" | awk '{printf "%.2f %.2f\n", $2 - $1, $3 - $2}'
+  echo "$a $b $c $d" | awk '{printf "%.2f %.2f\n", $2 - $1, $4 - $3}'
 }
 
 read -r local_lat local_span < <(run_backend local)
