@@ -301,16 +301,22 @@ void JobQueue::SlurmFinish(Entry& entry, const std::string& slurm_state,
     // scancel by someone else: demd run has checkpointed on its SIGTERM, but nobody wants a rerun.
     fs::remove(CheckpointPath(id), ec);
     SetState(entry, v1::JOB_STATE_CANCELLED, slurm + ", cancelled outside demd (scancel)");
-  } else if (exit_code == 75 || (exit_code < 0 && slurm_state == "TIMEOUT")) {
-    SlurmResubmit(entry, slurm + " stopped at its time limit", false);
-  } else if (exit_code < 0 &&
-             (slurm_state.empty() || slurm_state == "NODE_FAIL" || slurm_state == "PREEMPTED" ||
-              slurm_state == "BOOT_FAIL" || reason == "JobLaunchFailure")) {
+  } else if ((exit_code < 0 && slurm_state.empty()) ||
+             ((exit_code == 75 || exit_code < 0) &&
+              (slurm_state == "NODE_FAIL" || slurm_state == "BOOT_FAIL" ||
+               reason == "JobLaunchFailure"))) {
     // The node, not the job: run it again (from its checkpoint), up to --max-crashes times.
+    SlurmResubmit(entry,
+                  slurm_state.empty() ? slurm + " was lost (no longer in squeue, no exit code)"
+                  : exit_code == 75   ? slurm + ", checkpointed on its SIGTERM"
+                                      : slurm,
+                  true);
+  } else if (exit_code == 75 ||
+             (exit_code < 0 && (slurm_state == "TIMEOUT" || slurm_state == "PREEMPTED"))) {
     SlurmResubmit(
         entry,
-        slurm_state.empty() ? slurm + " was lost (no longer in squeue, no exit code)" : slurm,
-        true);
+        slurm + (slurm_state == "PREEMPTED" ? " was preempted" : " stopped at its time limit"),
+        false);
   } else if (slurm_state == "OUT_OF_MEMORY") {
     SetState(entry, v1::JOB_STATE_FAILED,
              slurm + ": out of memory, above --mem=" +

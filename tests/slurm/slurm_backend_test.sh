@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # demd --backend slurm against a real one-node Slurm started here (slurm_cluster.sh): a sweep of
-# two jobs becomes one job array, a third job is cancelled while it runs, a fourth runs past its
+# two jobs becomes one job array, a third job is cancelled while it runs, demd restarts, a job is
+# scancelled behind demd's back, the node goes down under another, and a fourth runs past its
 # one-minute time limit, checkpoints on Slurm's signal and is resubmitted until it ends with a
 # result bit-identical to an uninterrupted `demd run` of the same spec. Watch and fetch go through
 # demctl as on the local backend.
@@ -99,6 +100,21 @@ scancel "$(field "$outside" batch_job_id)"
 wait_state "$outside" JOB_STATE_CANCELLED 60 || fail "outside scancel: $(field "$outside" state)"
 [[ $(field "$outside" message) == *"outside demd"* ]] || fail "message: $(field "$outside" message)"
 pass "scancel outside demd: job $outside CANCELLED ($(field "$outside" message))"
+
+# The node goes down under a running job: Slurm says NODE_FAIL, demd counts a crash and submits the
+# job again (the long job, if still running, goes through the same and must still end identical).
+victim=$("$demctl" submit "${small[@]}" --sample-revolutions 30 --seed 6)
+wait_state "$victim" JOB_STATE_RUNNING 120 || fail "job $victim never ran"
+node=$(sinfo -h -o %N | head -1)
+scontrol update NodeName="$node" State=DOWN Reason=demd-test
+for _ in $(seq 60); do [[ $(field "$victim" crashes) -ge 1 ]] && break; sleep 0.5; done
+scontrol update NodeName="$node" State=RESUME 2>/dev/null || true
+[[ $(field "$victim" crashes) == 1 ]] || fail "node down: crashes $(field "$victim" crashes)"
+grep -q "job $victim: Slurm job [0-9]* NODE_FAIL" "$tmp/demd.log" || fail "no NODE_FAIL for $victim"
+wait_state "$victim" JOB_STATE_RUNNING 120 || fail "job $victim not run again after the node came back"
+[[ $(field "$victim" attempts) -ge 2 ]] || fail "attempts $(field "$victim" attempts)"
+"$demctl" cancel "$victim" >/dev/null
+pass "node down: job $victim NODE_FAIL, counted as a crash, resubmitted and running again"
 rc=0
 "$demctl" wait --timeout 480 "$long" >/dev/null 2>&1 || rc=$?
 [[ $rc == 0 ]] || fail "long job $long: exit $rc, $(field "$long" state): $(field "$long" message)"
