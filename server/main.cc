@@ -279,6 +279,33 @@ int Serve(const ServeFlags& flags, double checkpoint_interval_s) {
   return 0;
 }
 
+// --backend and the --slurm-* flags (docs/scale.md).
+void AddSlurmFlags(CLI::App* serve, ServeFlags& f) {
+  serve
+      ->add_option("--backend", f.backend,
+                   "Where jobs run: local (worker threads) or slurm (sbatch)")
+      ->check(CLI::IsMember({"local", "slurm"}))
+      ->capture_default_str();
+  dem::SlurmOptions& sl = f.queue.slurm;
+  serve->add_option("--slurm-partition", sl.partition, "sbatch --partition (default: Slurm's)");
+  serve->add_option("--slurm-account", sl.account, "sbatch --account (default: the user's)");
+  serve->add_option("--slurm-sbatch-arg", sl.extra_args,
+                    "Extra sbatch argument, repeatable, e.g. --slurm-sbatch-arg=--qos=long");
+  serve->add_option(
+      "--slurm-demd", sl.demd_path,
+      "demd binary the batch jobs run, on the shared file system (default: this one)");
+  serve
+      ->add_option("--slurm-max-time", f.slurm_max_time,
+                   "Cap of a batch job's time limit (the job is resubmitted to resume after it)")
+      ->capture_default_str();
+  serve
+      ->add_option("--slurm-signal-margin", f.slurm_signal_margin,
+                   "Before its time limit a batch job is told to checkpoint (sbatch --signal)")
+      ->capture_default_str();
+  serve->add_option("--slurm-poll-interval", f.slurm_poll_interval, "Between squeue polls")
+      ->capture_default_str();
+}
+
 void AddServeCommand(CLI::App* serve, ServeFlags& f) {
   f.queue.data_dir = "demd-data";
   serve->add_option("--listen", f.listen, "host:port to listen on (port 0 picks a free one)")
@@ -337,29 +364,7 @@ void AddServeCommand(CLI::App* serve, ServeFlags& f) {
       ->capture_default_str();
   serve->add_flag("--no-bed-sharing", f.no_bed_sharing,
                   "Do not share settled beds between jobs (DATA_DIR/beds/; on by default)");
-  serve
-      ->add_option("--backend", f.backend,
-                   "Where jobs run: local (worker threads) or slurm (sbatch)")
-      ->check(CLI::IsMember({"local", "slurm"}))
-      ->capture_default_str();
-  dem::SlurmOptions& sl = f.queue.slurm;
-  serve->add_option("--slurm-partition", sl.partition, "sbatch --partition (default: Slurm's)");
-  serve->add_option("--slurm-account", sl.account, "sbatch --account (default: the user's)");
-  serve->add_option("--slurm-sbatch-arg", sl.extra_args,
-                    "Extra sbatch argument, repeatable, e.g. --slurm-sbatch-arg=--qos=long");
-  serve->add_option(
-      "--slurm-demd", sl.demd_path,
-      "demd binary the batch jobs run, on the shared file system (default: this one)");
-  serve
-      ->add_option("--slurm-max-time", f.slurm_max_time,
-                   "Cap of a batch job's time limit (the job is resubmitted to resume after it)")
-      ->capture_default_str();
-  serve
-      ->add_option("--slurm-signal-margin", f.slurm_signal_margin,
-                   "Before its time limit a batch job is told to checkpoint (sbatch --signal)")
-      ->capture_default_str();
-  serve->add_option("--slurm-poll-interval", f.slurm_poll_interval, "Between squeue polls")
-      ->capture_default_str();
+  AddSlurmFlags(serve, f);
   serve
       ->add_option("--checkpoint-interval", f.checkpoint_interval,
                    "Wall time between checkpoints of a running job (e.g. 30s, 10min, 2h)")
