@@ -46,6 +46,14 @@ namespace {
 
 Status NoSuchJob(const std::string& id) { return NotFound("no job with id '" + id + "'"); }
 
+// Batch jobs run in other directories and on other hosts: they get full paths. Without a working
+// directory, the path stays as given.
+std::string AbsolutePath(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::path abs = std::filesystem::absolute(path, ec);
+  return ec ? path : abs.string();
+}
+
 }  // namespace
 
 // Bridges the engine's callbacks (on the worker thread) to the job's event log.
@@ -132,9 +140,8 @@ StatusOr<std::unique_ptr<JobQueue>> JobQueue::Open(JobQueueOptions options) {
     const bool in_slurm = !IsTerminal(job.state()) && !job.batch_job_id().empty();
     if (in_slurm && q->options_.backend == JobQueueOptions::Backend::kSlurm) {
       std::error_code size_ec;
-      const auto size = std::filesystem::file_size(
-          FilesOf(std::filesystem::absolute(q->options_.data_dir).string(), job.id()).events,
-          size_ec);
+      const auto size =
+          std::filesystem::file_size(FilesOf(q->data_dir_abs_, job.id()).events, size_ec);
       entry->events_offset = size_ec ? 0 : static_cast<int64_t>(size);
     } else if (in_slurm) {
       spdlog::warn("job {} was handed to Slurm as job {}: run here instead; scancel that one",
@@ -188,6 +195,7 @@ void JobQueue::RecoverCrashed(v1::Job& job) {
 
 JobQueue::JobQueue(JobQueueOptions options, std::unique_ptr<JobStore> store)
     : options_(std::move(options)),
+      data_dir_abs_(AbsolutePath(options_.data_dir)),
       store_(std::move(store)),
       notifier_(std::make_unique<Notifier>()) {}
 

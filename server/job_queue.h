@@ -143,6 +143,7 @@ class JobQueue {
 
  private:
   struct Entry;
+  struct SlurmObservation;  // job_queue_slurm.cc
   class Observer;
 
   JobQueue(JobQueueOptions options, std::unique_ptr<JobStore> store);
@@ -204,15 +205,20 @@ class JobQueue {
   // Submits one batch job (or array) for `entries` (all of one owner and thread count).
   void SlurmSubmit(const std::vector<std::shared_ptr<Entry>>& entries);
   void SlurmPoll();
-  // Reads the batch job's new events into the job's log. Requires mu_.
-  void SlurmReadEvents(Entry& entry);
-  // The batch job of `entry` has ended, or Slurm lost it (`slurm_state` empty): records the
+  // Reads a batch job's new events, exit code and (once it ended well) its result's SHA-256 into
+  // `o`, without mu_.
+  void ObserveBatchFiles(SlurmObservation& o) const;
+  // Moves the events `o` read into the job's log. Requires mu_.
+  void TakeBatchEvents(Entry& entry, SlurmObservation& o);
+  // The batch job of `entry` has ended, or Slurm lost it (`o.slurm.state` empty): records the
   // outcome, or queues the job again to resume from its checkpoint. Requires mu_.
-  void SlurmFinish(Entry& entry, const std::string& slurm_state, const std::string& reason);
+  void SlurmFinish(Entry& entry, const SlurmObservation& o);
   void SlurmResubmit(Entry& entry, const std::string& why, bool counts_as_crash);
   std::string SlurmScriptPath() const;
 
   JobQueueOptions options_;
+  // options_.data_dir made absolute once: batch jobs run elsewhere and need full paths.
+  std::string data_dir_abs_;
   std::unique_ptr<JobStore> store_;
 
   mutable std::mutex mu_;

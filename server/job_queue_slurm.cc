@@ -54,12 +54,10 @@ std::string LastRunMessage(const std::string& log) {
 
 }  // namespace
 
-std::string JobQueue::SlurmScriptPath() const {
-  return (fs::absolute(options_.data_dir) / "slurm" / "run-job.sh").string();
-}
+std::string JobQueue::SlurmScriptPath() const { return data_dir_abs_ + "/slurm/run-job.sh"; }
 
 void JobQueue::SlurmLoop() {
-  const std::string data = fs::absolute(options_.data_dir).string();
+  const std::string& data = data_dir_abs_;
   std::error_code ec;
   fs::create_directories(data + "/slurm", ec);
   {
@@ -128,7 +126,7 @@ void JobQueue::SlurmSubmitPending() {
 }
 
 void JobQueue::SlurmSubmit(const std::vector<std::shared_ptr<Entry>>& entries) {
-  const std::string data = fs::absolute(options_.data_dir).string();
+  const std::string& data = data_dir_abs_;
   BatchRequest request;
   double eta_s = 0.0;
   int64_t memory = 0;
@@ -202,21 +200,41 @@ void JobQueue::SlurmSubmit(const std::vector<std::shared_ptr<Entry>>& entries) {
   if (ran.ok() && ran->exit_code == 0) spdlog::debug("{}: {}", CommandLine(argv), ran->out);
 }
 
+// What one poll learns of a batch job from squeue and the shared files. It is gathered without
+// mu_: reading an events file and hashing a result of hundreds of MB take long enough to stall
+// every gRPC call that needs the lock.
+struct JobQueue::SlurmObservation {
+  std::shared_ptr<Entry> entry;
+  std::string batch;          // the entry's batch_job_id when the poll began
+  int64_t events_offset = 0;  // where its events file is read to, after `events`
+  std::vector<v1::JobEvent> events;
+  bool listed = false;  // squeue knows the job
+  SlurmJobStatus slurm;
+  int exit_code = -1;  // demd run's, -1 before it wrote one
+  bool ended = false;  // squeue says it ended (a job gone from squeue is decided under mu_)
+  StatusOr<std::string> result_sha256 = Unavailable("not read");
+  int64_t result_size_bytes = 0;
+  std::string run_message;  // demd run's last word on why it stopped
+};
+
 void JobQueue::SlurmPoll() {
   std::vector<std::string> cancel;
-  bool any = false;
+  std::vector<SlurmObservation> seen;
   {
     std::lock_guard<std::mutex> lock(mu_);
     for (auto& [n, e] : jobs_) {
       if (IsTerminal(e->job.state()) || e->job.batch_job_id().empty()) continue;
-      any = true;
+      SlurmObservation& o = seen.emplace_back();
+      o.entry = e;
+      o.batch = e->job.batch_job_id();
+      o.events_offset = e->events_offset;
       if (e->cancel_requested && !e->scancel_sent) {
         cancel.push_back(e->job.batch_job_id());
         e->scancel_sent = true;
       }
     }
   }
-  if (!any) return;
+  if (seen.empty()) return;
   if (!cancel.empty()) {
     std::vector<std::string> argv = {options_.slurm.scancel};
     argv.insert(argv.end(), cancel.begin(), cancel.end());
@@ -232,28 +250,34 @@ void JobQueue::SlurmPoll() {
     return;  // nothing is concluded from a failed poll
   }
   const std::map<std::string, SlurmJobStatus> slurm = ParseSqueue(ran->out);
+  // The files after squeue: a job that squeue saw ended has written all it will write.
+  for (SlurmObservation& o : seen) {
+    auto it = slurm.find(o.batch);
+    o.listed = it != slurm.end();
+    if (o.listed) o.slurm = it->second;
+    o.ended = o.listed && PhaseOf(o.slurm.state) == SlurmPhase::kEnded;
+    ObserveBatchFiles(o);
+  }
   std::vector<v1::Job> changed;
   std::lock_guard<std::mutex> lock(mu_);
-  for (auto& [n, e] : jobs_) {
-    if (IsTerminal(e->job.state()) || e->job.batch_job_id().empty()) continue;
-    Entry& entry = *e;
+  for (SlurmObservation& o : seen) {
+    Entry& entry = *o.entry;
+    // Resubmitted or ended meanwhile (a poll is the only writer, but a restart of the entry's
+    // batch job by this same loop is still possible between two polls).
+    if (IsTerminal(entry.job.state()) || entry.job.batch_job_id() != o.batch) continue;
     const uint64_t seq_before = entry.job.last_event_seq();
-    SlurmReadEvents(entry);
-    const std::string exit_file =
-        FilesOf(fs::absolute(options_.data_dir).string(), entry.job.id()).exit_code;
-    auto it = slurm.find(entry.job.batch_job_id());
-    if (it == slurm.end()) {
+    TakeBatchEvents(entry, o);
+    if (!o.listed) {
       // Gone from squeue: ended beyond MinJobAge, or lost with its node.
-      if (ReadExitCode(exit_file) >= 0 || ++entry.missing_polls >= kMissingPollsLost)
-        SlurmFinish(entry, "", "");
+      if (o.exit_code >= 0 || ++entry.missing_polls >= kMissingPollsLost) SlurmFinish(entry, o);
       continue;
     }
     entry.missing_polls = 0;
-    const SlurmPhase phase = PhaseOf(it->second.state);
+    const SlurmPhase phase = PhaseOf(o.slurm.state);
     if (phase == SlurmPhase::kRunning && entry.job.state() == v1::JOB_STATE_QUEUED) {
-      SetState(entry, v1::JOB_STATE_RUNNING, "running in Slurm as job " + entry.job.batch_job_id());
+      SetState(entry, v1::JOB_STATE_RUNNING, "running in Slurm as job " + o.batch);
     } else if (phase == SlurmPhase::kEnded) {
-      SlurmFinish(entry, it->second.state, it->second.reason);
+      SlurmFinish(entry, o);
     } else if (entry.job.last_event_seq() != seq_before) {
       changed.push_back(entry.job);
     }
@@ -261,23 +285,38 @@ void JobQueue::SlurmPoll() {
   for (const v1::Job& j : changed) (void)store_->Update(j);  // the event numbering, durably
 }
 
-void JobQueue::SlurmReadEvents(Entry& entry) {
-  const BatchJobFiles files = FilesOf(fs::absolute(options_.data_dir).string(), entry.job.id());
-  for (v1::JobEvent& ev : ReadNewEvents(files.events, &entry.events_offset)) {
+void JobQueue::ObserveBatchFiles(SlurmObservation& o) const {
+  const std::string& id = o.entry->job.id();
+  const BatchJobFiles files = FilesOf(data_dir_abs_, id);
+  o.events = ReadNewEvents(files.events, &o.events_offset);
+  o.exit_code = ReadExitCode(files.exit_code);
+  // Hashed only when this poll may end the job: squeue says it ended, or forgot it after it wrote
+  // its exit code.
+  if (o.exit_code == 0 && (o.ended || !o.listed)) {
+    const std::string path = ResultPath(id);
+    o.result_sha256 = Sha256HexOfFile(path);
+    std::error_code ec;
+    o.result_size_bytes = static_cast<int64_t>(fs::file_size(path, ec));
+  }
+  if (o.exit_code > 0) o.run_message = LastRunMessage(files.log);
+}
+
+void JobQueue::TakeBatchEvents(Entry& entry, SlurmObservation& o) {
+  entry.events_offset = o.events_offset;
+  for (v1::JobEvent& ev : o.events) {
     if (ev.has_progress()) *entry.job.mutable_progress() = ev.progress();
     if (!ev.has_progress() && !ev.has_frame()) continue;  // states are demd's to say
     ev.clear_seq();
     PushEvent(entry, std::move(ev));
   }
+  o.events.clear();
 }
 
-void JobQueue::SlurmFinish(Entry& entry, const std::string& slurm_state,
-                           const std::string& reason) {
-  const std::string data = fs::absolute(options_.data_dir).string();
-  const std::string id = entry.job.id(), batch = entry.job.batch_job_id();
-  const BatchJobFiles files = FilesOf(data, id);
-  SlurmReadEvents(entry);
-  const int exit_code = ReadExitCode(files.exit_code);
+void JobQueue::SlurmFinish(Entry& entry, const SlurmObservation& o) {
+  const std::string id = entry.job.id(), batch = o.batch;
+  const std::string& slurm_state = o.slurm.state;
+  const std::string& reason = o.slurm.reason;
+  const int exit_code = o.exit_code;
   const std::string slurm = "Slurm job " + batch + (slurm_state.empty() ? "" : " " + slurm_state) +
                             (reason.empty() || reason == "None" ? "" : " (" + reason + ")");
   std::error_code ec;
@@ -286,15 +325,14 @@ void JobQueue::SlurmFinish(Entry& entry, const std::string& slurm_state,
     SetState(entry, v1::JOB_STATE_CANCELLED, "cancelled while running (" + slurm + ")");
     spdlog::info("job {} cancelled ({})", id, slurm);
   } else if (exit_code == 0) {
-    const std::string path = ResultPath(id);
-    StatusOr<std::string> sha = Sha256HexOfFile(path);
-    if (!sha.ok()) {
+    if (!o.result_sha256.ok()) {
       SetState(entry, v1::JOB_STATE_FAILED,
-               slurm + " ended well but its result is unreadable: " + sha.status().message());
+               slurm + " ended well but its result is unreadable: " +
+                   o.result_sha256.status().message());
       return;
     }
-    entry.job.set_result_size_bytes(static_cast<int64_t>(fs::file_size(path, ec)));
-    entry.job.set_result_sha256(*sha);
+    entry.job.set_result_size_bytes(o.result_size_bytes);
+    entry.job.set_result_sha256(*o.result_sha256);
     SetState(entry, v1::JOB_STATE_SUCCEEDED, "");
     spdlog::info("job {} succeeded ({})", id, slurm);
   } else if (slurm_state == "CANCELLED") {
@@ -323,7 +361,7 @@ void JobQueue::SlurmFinish(Entry& entry, const std::string& slurm_state,
                  std::to_string(MemoryMb(entry.job.memory_estimate_bytes())) +
                  "M (1.25 x the estimate + 256 MiB); pass more with demd --slurm-sbatch-arg");
   } else {
-    const std::string why = LastRunMessage(files.log);
+    const std::string& why = o.run_message;
     SetState(entry, v1::JOB_STATE_FAILED,
              slurm +
                  (exit_code < 0 ? ", before demd run wrote its exit code"
