@@ -1,8 +1,8 @@
 // Contact physics that no other test pins: the tangential history turned into the new tangent
-// plane (against its analytic answer), the stick-phase frequency set by k_s, and the rough wall's
-// motion (a resting particle is carried at Omega x r; the bed rises on the side the sign of Omega
-// predicts, for the rough wall as for the smooth one). Each was checked to fail when the piece it
-// pins is broken (see the comments).
+// plane (against its analytic answer), the stick-phase frequency set by k_s (sphere on a plane,
+// sphere on sphere), and the rough wall's motion (a resting particle is carried at Omega x r; the
+// bed rises on the side the sign of Omega predicts, for the rough wall as for the smooth one).
+// Each was checked to fail when the piece it pins is broken (see the comments).
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -84,10 +84,10 @@ TurnedHistory TurnRigidly(const Vec3& zeta0, double dtheta, int steps) {
 // length. For a spring in the plane of the rotation (zeta0 along y, n turning about x) the
 // projection of zeta_{k-1} onto the plane normal to n_k lies along Rx(k dtheta) y, so the answer is
 // exactly the rigid rotation zeta_k = Rx(k dtheta) zeta0, to rounding: the length kept, the angle
-// to n kept (90 degrees), the force F_t = -k_s zeta turning with it. 1000 steps of 1 mrad (a
-// 2 mm sphere rolling at 1 m/s at dt = 2e-6 turns its normal by 1 mrad a step). Breaking it:
-// without the projection zeta stays zeta0 (error 2 sin(1/2) = 0.96 of |zeta|); without the length
-// restored it shrinks by cos(dtheta)^1000, 5e-4 of |zeta|; both fail the 1e-11 below.
+// to n kept (90 degrees), the force F_t = -k_s zeta turning with it. 1000 steps of 1 mrad (4 mm
+// spheres rolling over each other at 2 m/s turn their normal by 1 mrad a step at dt = 2e-6).
+// Breaking it: without the projection zeta stays zeta0 (error 2 sin(1/2) = 0.96 of |zeta|); without
+// the length restored it shrinks by cos(dtheta)^1000, 5e-4 of |zeta|; both fail the 1e-11 below.
 TEST(ContactPhysicsTest, HistoryTurnsWithTheNormalInThePlaneOfRotation) {
   const double L = 2e-6, dtheta = 1e-3;
   const int steps = 1000;
@@ -156,6 +156,7 @@ struct StickOscillation {
   double amplitude;       // largest |contact-point velocity| over the last period, m/s
   double omega_analytic;  // sqrt(k_s / m_t)
   double omega_leapfrog;  // the same oscillator under the scheme: sin(w dt / 2) = omega dt / 2
+  int crossings;
 };
 
 // A sphere resting on the plane z = 0 under gravity, at its static overlap m g / k_n (so the normal
@@ -167,6 +168,47 @@ struct StickOscillation {
 // i.e. u = v0 cos(omega_t t) with omega_t = sqrt(k_s / m_t); there is no tangential damping in the
 // model (SPEC, contact_law.h), so the amplitude stays v0. k_s = (k_s/k_n) k_n with k_n = m
 // (k_n / m_eff) for a wall (m_eff = m), m and I from the SPEC's density and solid spheres.
+// Steps `w` for 10.5 periods of the expected angular frequency, recording the zero crossings of
+// u(), interpolated linearly between steps (where the sine is straight): they come every half
+// period.
+// `omega_exact`: the continuous frequency including any correction (default omega_analytic), the
+// one the leapfrog's discrete frequency is computed from.
+template <class U>
+StickOscillation MeasureOscillation(World& w, double omega_analytic, double v0, U&& u_of,
+                                    double omega_exact = 0.0) {
+  StickOscillation out{};
+  const double dt = w.dt();
+  out.omega_analytic = omega_analytic;
+  if (omega_exact == 0.0) omega_exact = omega_analytic;
+  out.omega_leapfrog = 2.0 / dt * std::asin(0.5 * omega_exact * dt);
+  const double period = 2.0 * kPi / omega_analytic;
+  const int steps = static_cast<int>(10.5 * period / dt);
+  std::vector<double> crossings;
+  double u_prev = v0, t_prev = w.time();
+  for (int s = 0; s < steps; ++s) {
+    w.Step();
+    const double u = u_of();
+    const double t = w.time();
+    if ((u_prev > 0.0) != (u > 0.0))
+      crossings.push_back(t_prev + (t - t_prev) * u_prev / (u_prev - u));
+    if (s >= steps - period / dt) out.amplitude = std::max(out.amplitude, std::abs(u));
+    u_prev = u;
+    t_prev = t;
+  }
+  out.crossings = static_cast<int>(crossings.size());
+  if (crossings.size() >= 2)
+    out.omega = kPi * (crossings.size() - 1) / (crossings.back() - crossings.front());
+  return out;
+}
+
+void PrintOscillation(const StickOscillation& o, double v0) {
+  std::printf(
+      "%d zero crossings, omega_t = %.2f rad/s, sqrt(k_s/m_t) = %.2f rad/s, ratio %.6f (to the "
+      "leapfrog's: 1 %+.1e); amplitude after 10 periods %.6f v0\n",
+      o.crossings, o.omega, o.omega_analytic, o.omega / o.omega_analytic,
+      o.omega / o.omega_leapfrog - 1.0, o.amplitude / v0);
+}
+
 StickOscillation StickOnPlane(double ks_over_kn) {
   WorldConfig c;
   c.species.tangential_stiffness_ratio = ks_over_kn;
@@ -177,37 +219,14 @@ StickOscillation StickOnPlane(double ks_over_kn) {
   const double kn_per_m = StiffnessPerReducedMass(c.species);
   const double v0 = 1e-4;  // Coulomb limit: (k_s/k_n) m w0 v0 < mu m g for v0 < 7.6e-4 m/s here
   w.AddParticle(Vec3(0, 0, 0.5 * d - g / kn_per_m), Vec3(v0, 0, 0), d);
-  const Particles& p = w.particles();
   const double m = SphereMass(c.species.density, d), inertia = 0.1 * m * d * d, r = 0.5 * d;
   const double ks = ks_over_kn * m * kn_per_m;
   const double m_t = 1.0 / (1.0 / m + r * r / inertia);  // 2 m / 7 for a solid sphere
-  StickOscillation out{};
-  out.omega_analytic = std::sqrt(ks / m_t);
-  out.omega_leapfrog = 2.0 / c.dt * std::asin(0.5 * out.omega_analytic * c.dt);
-  const double period = 2.0 * kPi / out.omega_analytic;
-  const int steps = static_cast<int>(10.5 * period / c.dt);
-  std::vector<double> crossings;
-  double u_prev = v0, t_prev = 0.0;
-  for (int s = 0; s < steps; ++s) {
-    w.Step();
-    const double u = p.v[0][0] - r * p.w[0][1];
-    const double t = w.time();
-    if ((u_prev > 0.0) != (u > 0.0))
-      crossings.push_back(t_prev + (t - t_prev) * u_prev / (u_prev - u));
-    if (t > steps * c.dt - period) out.amplitude = std::max(out.amplitude, std::abs(u));
-    u_prev = u;
-    t_prev = t;
-  }
-  // Zero crossings every half period.
-  if (crossings.size() >= 2) {
-    const double half = (crossings.back() - crossings.front()) / (crossings.size() - 1);
-    out.omega = kPi / half;
-  }
-  std::printf(
-      "k_s/k_n = %.4f: %zu zero crossings, omega_t = %.2f rad/s, sqrt(k_s/m_t) = %.2f "
-      "rad/s, ratio %.6f (to the leapfrog's: 1 %+.1e); amplitude after 10 periods %.6f v0\n",
-      ks_over_kn, crossings.size(), out.omega, out.omega_analytic, out.omega / out.omega_analytic,
-      out.omega / out.omega_leapfrog - 1.0, out.amplitude / v0);
+  const Particles& p = w.particles();
+  const StickOscillation out = MeasureOscillation(
+      w, std::sqrt(ks / m_t), v0, [&] { return p.v[0][0] - p.radius[0] * p.w[0][1]; });
+  std::printf("plane, k_s/k_n = %.4f: ", ks_over_kn);
+  PrintOscillation(out, v0);
   return out;
 }
 
@@ -225,6 +244,82 @@ TEST(ContactPhysicsTest, StickPhaseFrequencyIsSqrtKsOverTangentialMass) {
     EXPECT_NEAR(o.omega / o.omega_analytic, 1.0, 1e-3) << "k_s/k_n = " << ratio;
     EXPECT_NEAR(o.omega / o.omega_leapfrog, 1.0, 1e-6) << "k_s/k_n = " << ratio;
     EXPECT_NEAR(o.amplitude / 1e-4, 1.0, 0.01) << "undamped: k_s/k_n = " << ratio;
+    if (ratio == 2.0 / 7.0) {
+      const double w0 = std::sqrt(StiffnessPerReducedMass(Species{}));
+      EXPECT_NEAR(o.omega, w0, 1e-3 * w0);
+    }
+  }
+}
+
+// The same between two bed spheres (the pair loop, its SIMD kernel, m_eff and both torques):
+// spheres of 4 and 5 mm stacked along z between two frictionless planes and pressed together with
+// no gravity, every overlap at the balance of one compressive force F (delta = F / k_n of each
+// contact; the pair's k_n = m_eff (k_n / m_eff)), so nothing moves along z. The contact is set
+// slipping along x at u0 = v0; the planes exert no tangential force, so only the pair's spring
+// acts, on the relative velocity of the two contact points u = v_Ax - v_Bx + r_A w_Ay + r_B w_By:
+//   1/m_t = 1/m_A + 1/m_B + r_A^2/I_A + r_B^2/I_B = (7/2) / m_eff  (solid spheres),
+// so omega_t = sqrt(k_s / m_t) = sqrt(k_n / m_eff) for k_s = 2/7 k_n, whatever the two sizes.
+StickOscillation StickBetweenSpheres(double ks_over_kn) {
+  WorldConfig c;
+  c.species.tangential_stiffness_ratio = ks_over_kn;
+  c.species.wall_friction = 0.0;
+  c.gravity = Vec3::Zero();
+  c.threads = 1;
+  World w(c);
+  const double da = 0.004, db = 0.005, ra = 0.5 * da, rb = 0.5 * db;
+  const double ma = SphereMass(c.species.density, da), mb = SphereMass(c.species.density, db);
+  const double m_eff = ma * mb / (ma + mb), kn_per_m = StiffnessPerReducedMass(c.species);
+  const double force = m_eff * kn_per_m * 1e-6;  // pair overlap 1 um
+  const double za = ra - force / (ma * kn_per_m);
+  const double zb = za + ra + rb - force / (m_eff * kn_per_m);
+  const double top = zb + rb - force / (mb * kn_per_m);
+  w.AddPlaneWall(Vec3::Zero(), Vec3::UnitZ());
+  w.AddPlaneWall(Vec3(0, 0, top), -Vec3::UnitZ());
+  // u0 = v0, 2/7 of it from the centres' relative velocity and 5/7 from the spins: the spring takes
+  // back 2/7 of u0 from the centres on average (k_s (1/m_A + 1/m_B) / omega_t^2 = 2/7), so they
+  // do not drift apart (kicked by v0 alone they would roll over each other at 5/7 v0, 1.4 um in
+  // the run, tilting the normal by 3e-4 rad) and the tilt stays in the linear regime below.
+  const double v0 = 1e-3;  // spring force at most k_s v0 / omega_t = 0.01 of mu F: sticks
+  const double spin = 5.0 / 7.0 * v0 / 2.0;  // r_A w_Ay = r_B w_By
+  w.AddParticle(Vec3(0, 0, za), Vec3(2.0 / 7.0 * v0, 0, 0), da, Vec3(0, spin / ra, 0));
+  w.AddParticle(Vec3(0, 0, zb), Vec3::Zero(), db, Vec3(0, spin / rb, 0));
+  const double ks = ks_over_kn * m_eff * kn_per_m;
+  const double inv_mt =
+      1.0 / ma + 1.0 / mb + ra * ra / (0.1 * ma * da * da) + rb * rb / (0.1 * mb * db * db);
+  // The compressed stack is slightly unstable: a relative shift X of the centres tilts the normal
+  // by X / L (L = r_A + r_B) and F then pushes them further apart, a negative stiffness F / L on
+  // the centres' relative motion. With a = 1/m_eff (the centres' share of 1/m_t) the stick mode
+  // obeys
+  //   omega^2 = k_s / m_t - (F / L) a^2 m_t,
+  // 6.3e4 / s^2 less here, i.e. the frequency 3.2e-5 low at k_s = 2/7 k_n (1.8e-5 at 0.5, measured
+  // both, before this term was counted; the other mode is the slow buckling of the stack).
+  const double softening = force / (ra + rb) / (m_eff * m_eff * inv_mt);
+  const Particles& p = w.particles();
+  const StickOscillation out = MeasureOscillation(
+      w, std::sqrt(ks * inv_mt), v0,
+      [&] {
+        const size_t a = p.id[0] == 0 ? 0 : 1, b = 1 - a;  // arrays may be sorted by cell
+        return p.v[a][0] - p.v[b][0] + p.radius[a] * p.w[a][1] + p.radius[b] * p.w[b][1];
+      },
+      std::sqrt(ks * inv_mt - softening));
+  std::printf("pair, k_s/k_n = %.4f: ", ks_over_kn);
+  PrintOscillation(out, v0);
+  // The stack stayed put along z (the overlaps balanced) and stacked.
+  EXPECT_LT(std::abs(p.v[0][2]) + std::abs(p.v[1][2]), 1e-3 * v0);
+  const double apart = std::abs(p.x[0][0] - p.x[1][0]);
+  std::printf("  centres %.2e m apart along x after the run\n", apart);
+  EXPECT_LT(apart, 1e-8);
+  return out;
+}
+
+// As on the plane: 0.1% of sqrt(k_s / m_t), 1e-6 of the leapfrog's frequency of the corrected
+// omega (measured 4e-8). A torque on j computed with r_i as its arm gave 0.976.
+TEST(ContactPhysicsTest, StickPhaseFrequencyBetweenTwoSpheres) {
+  for (double ratio : {2.0 / 7.0, 0.5}) {
+    const StickOscillation o = StickBetweenSpheres(ratio);
+    EXPECT_NEAR(o.omega / o.omega_analytic, 1.0, 1e-3) << "k_s/k_n = " << ratio;
+    EXPECT_NEAR(o.omega / o.omega_leapfrog, 1.0, 1e-6) << "k_s/k_n = " << ratio;
+    EXPECT_NEAR(o.amplitude / 1e-3, 1.0, 0.01) << "undamped: k_s/k_n = " << ratio;
     if (ratio == 2.0 / 7.0) {
       const double w0 = std::sqrt(StiffnessPerReducedMass(Species{}));
       EXPECT_NEAR(o.omega, w0, 1e-3 * w0);
@@ -286,10 +381,11 @@ Vec3 BottomPocket(const std::vector<Vec3>& centres, double s) {
 // of a tumbler turning at 2 rpm: started touching its three wall spheres, moving with the tumbler
 // (v = Omega x x, w = Omega). After 10 ms, in which the settling onto its static overlaps rings
 // down (normal dashpots, 1/gamma_n = 0.7 ms), it must still move as a rigid part of the tumbler,
-// v = Omega x x and w = Omega (measured: 6e-4 Omega R at 10 ms, 2e-4 at 20 ms), and stay in its
-// pocket. Both velocities are compared on the scale of the wall speed Omega R: a contact law that
-// saw the wall spheres at rest or moving backwards makes the contacts slide, and the particle spins
-// at ~Omega R / r (20 Omega here) while the pocket's geometry still carries it along.
+// v = Omega x x and w = Omega (measured from 10 to 20 ms: within 4e-4 and 5e-4 Omega R), and stay
+// in its pocket. Both velocities are compared on the scale of the wall speed Omega R: a contact law
+// that saw the wall spheres at rest or moving backwards makes the contacts slide, and the particle
+// spins at ~Omega R / r (20 Omega here) while the pocket's geometry still carries it along
+// (measured with the wall velocity zeroed: 0.47 and 1.3 Omega R; reversed: 0.93 and 2.6).
 TEST(ContactPhysicsTest, RestingParticleIsCarriedByTheRoughWall) {
   WorldConfig c;
   c.threads = 1;
