@@ -38,6 +38,26 @@ Status WriteParticles(hid_t file, const RunOutput& out) {
   return Status::Ok();
 }
 
+Status WriteWall(hid_t file, const RunOutput& out) {
+  H5Id g = Group(file, "wall");
+  const hsize_t n = out.wall_diameter.size();
+  if (out.wall_position.size() != 3 * n) return Internal("cannot write /wall: arrays differ");
+  H5Id index = IndexCoordinate(g, "index", n);
+  H5Id component = ComponentCoordinate(g);
+  H5Id p = DoubleArray(g, "position", {n, 3}, out.wall_position.data(), "m");
+  H5Id d = DoubleArray(g, "diameter", {n}, out.wall_diameter.data(), "m");
+  if (!g.ok() || !AttachScales(p, {index, component}) || !AttachScales(d, {index}))
+    return Internal("cannot write /wall");
+  AttrString(g, "frame",
+             "the wall's own frame, which turns with the tumbler: turned by wall_angle_rad about "
+             "+x, these are positions in the frame of /particles");
+  AttrDouble(g, "wall_angle_rad", out.wall_angle_rad);
+  AttrDouble(g, "backing_shell_radius_m", out.backing_shell_radius_m);
+  AttrDouble(g, "largest_hole_m", out.wall_largest_hole_m);
+  AttrVector(g, "largest_hole_position_m", out.wall_largest_hole_position, 3);
+  return Status::Ok();
+}
+
 Status WriteFields(hid_t file, const MeanFields& m) {
   H5Id g = Group(file, "fields");
   const hsize_t nz = m.nz, ny = m.ny, nx = m.nx;

@@ -13,6 +13,8 @@ namespace dem {
 
 // /particles: position, velocity, angular_velocity, diameter, along the particle ids.
 Status WriteParticles(hid_t file, const RunOutput& out);
+// /wall (rough walls): the wall spheres' positions (tumbler frame) and diameters along their index.
+Status WriteWall(hid_t file, const RunOutput& out);
 // /fields: the mean fields on (z, y, x) cell centres.
 Status WriteFields(hid_t file, const MeanFields& m);
 // /band: the tagged band's compacity on (z, x) cell centres.

@@ -104,6 +104,12 @@ void WriteSummary(hid_t file, const RunOutput& out) {
   AttrDouble(sum, "flowing_layer_thickness_m", ob.flowing_layer_thickness_m());
   AttrDouble(sum, "recirculation_time_s", ob.recirculation_time_s());
   AttrInt(sum, "recirculation_particles", ob.recirculation.particles);
+  AttrDouble(sum, "bed_smallest_diameter_m", out.bed_smallest_diameter_m);
+  if (!out.wall_diameter.empty()) {
+    AttrDouble(sum, "wall_largest_hole_m", out.wall_largest_hole_m);
+    AttrDouble(sum, "backing_shell_radius_m", out.backing_shell_radius_m);
+    AttrInt(sum, "particles_behind_wall", out.particles_behind_wall);
+  }
   AttrInt(sum, "complete", 1);
 }
 
@@ -141,6 +147,7 @@ Status WriteHdf5(const std::string& tmp, const v1::JobSpec& spec, const SimConfi
     return Internal("cannot write /provenance in " + tmp);
   Status s = Status::Ok();
   if (stored.particles) s = WriteParticles(file, out);
+  if (s.ok() && !out.wall_diameter.empty()) s = WriteWall(file, out);
   if (s.ok() && stored.fields) s = WriteFields(file, out.fields);
   const Observables& ob = out.observables;
   if (s.ok() && ob.computed) {

@@ -1,9 +1,9 @@
 // The engine below RunSimulation: a set of bed particles of one species, optional walls (the
-// rotating smooth sphere or rough wall of the tumbler, fixed planes for tests), and a time step. It
-// owns the three roles of a step and keeps them apart: force compute (pair loop + wall loops,
-// core/engine/force_compute.h and core/engine/walls.h), integration (core/engine/integrator.h), and
-// neighbour bookkeeping (core/engine/neighbor_list.h). Analyzers (kinetic energy, mean fields,
-// guards) only read particles().
+// rotating smooth sphere or rough wall of the tumbler, or both: a rough wall backed by its shell;
+// fixed planes for tests), and a time step. It owns the three roles of a step and keeps them apart:
+// force compute (pair loop + wall loops, core/engine/force_compute.h and core/engine/walls.h),
+// integration (core/engine/integrator.h), and neighbour bookkeeping (core/engine/neighbor_list.h).
+// Analyzers (kinetic energy, mean fields, guards) only read particles().
 //
 // Usage: configure, AddParticle(...) and set walls, then Step() / Run(n). A World holds no global
 // state, so several can run at once on different threads; each uses `threads` OpenMP threads. A
@@ -87,6 +87,9 @@ class World {
   const NeighborList& neighbor_list() const { return list_; }
   int64_t list_builds() const { return list_.builds(); }
   size_t wall_particle_count() const { return rough_ ? rough_->wall().size() : 0; }
+  const RoughWall* rough_wall() const { return rough_ ? &rough_->wall() : nullptr; }
+  // The smooth sphere's radius (a rough wall's backing shell), 0 without one.
+  double smooth_wall_radius() const { return smooth_ ? smooth_->radius : 0.0; }
 
   // Largest overlap ratio (overlap / pair mean diameter; flat walls: / d_i) since the last call.
   double TakeMaxOverlapRatio() {

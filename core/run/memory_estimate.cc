@@ -205,6 +205,11 @@ JobMemoryEstimate EstimateJobMemory(const SimConfig& c, int64_t bed_particles,
     wall_candidates = std::llround(per_shell * static_cast<double>(shell));
     e.contact_history_bytes +=
         shell * (kU32 + kVec3) + (n + 1) * kU32 + wall_candidates * (kU32 + (friction ? kVec3 : 0));
+    // The backing shell behind the wall spheres (a SmoothSphereWall: a spring per bed particle;
+    // its candidates are only the few particles behind the layer), and the wall layer's copy in
+    // the result (/wall: a position and a diameter per wall sphere).
+    e.contact_history_bytes += n * kElem<decltype(SmoothSphereWall::zeta)>;
+    e.wall_particles_bytes += w * (kVec3 + static_cast<int64_t>(sizeof(double)));
   } else {
     e.contact_history_bytes += n * kElem<decltype(SmoothSphereWall::zeta)> +
                                shell * kElem<decltype(SmoothSphereWall::candidates)>;

@@ -13,6 +13,14 @@ void LogJobStart(const SimConfig& config, const Scene& scene) {
       config.fill, config.rpm, NominalStiffness(scene.species, config.d),
       DampingRate(scene.species), config.dt(), config.dt_fraction,
       scene.species.tangential_stiffness_ratio, scene.skin, world.threads());
+  if (world.rough_wall() == nullptr) return;
+  const double smallest = (1.0 - config.polydispersity) * config.d;
+  spdlog::info(
+      "dem job: rough wall d_w={} backed by a shell at {:.6g} m; its widest hole lets through "
+      "{:.3g} m against the smallest bed particle {:.3g} m ({})",
+      config.roughness, scene.backing_shell_radius, scene.wall_hole.passing_diameter, smallest,
+      scene.wall_hole.passing_diameter >= smallest ? "such particles pass, the shell holds them"
+                                                   : "none passes");
 }
 
 void LogProbe(const SimConfig& config, const ProbedCollision& probe) {

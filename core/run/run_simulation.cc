@@ -92,6 +92,29 @@ void CopyFinalParticles(const Particles& p, RunOutput* out) {
   }
 }
 
+// /wall: the wall spheres in their own frame, the backing shell and the widest hole against the
+// smallest bed particle; how many bed particles ended behind the layer's mid-surface.
+void CopyWallLayer(const Scene& scene, const World& world, RunOutput* out) {
+  const Particles& p = world.particles();
+  double smallest = 0.0;
+  for (size_t k = 0; k < p.size(); ++k)
+    smallest = k == 0 ? 2.0 * p.radius[k] : std::min(smallest, 2.0 * p.radius[k]);
+  out->bed_smallest_diameter_m = smallest;
+  const RoughWall* wall = world.rough_wall();
+  if (wall == nullptr) return;
+  out->wall_position.reserve(3 * wall->size());
+  for (const Vec3& c : wall->centres())
+    out->wall_position.insert(out->wall_position.end(), {c[0], c[1], c[2]});
+  out->wall_diameter.assign(wall->size(), wall->diameter());
+  out->wall_angle_rad = world.tumbler_angle();
+  out->backing_shell_radius_m = scene.backing_shell_radius;
+  out->wall_largest_hole_m = scene.wall_hole.passing_diameter;
+  for (int a = 0; a < 3; ++a) out->wall_largest_hole_position[a] = scene.wall_hole.centre[a];
+  const double mid = scene.backing_shell_radius - 0.5 * wall->diameter();
+  for (size_t k = 0; k < p.size(); ++k)
+    if (p.x[k].squaredNorm() > mid * mid) ++out->particles_behind_wall;
+}
+
 // One job from its built scene to its output; the phases in the order RunSimulation calls them.
 // A resumed job skips the phases its checkpoint had finished and continues the one it was in.
 class JobRun : public RunState {
@@ -287,6 +310,7 @@ RunOutput JobRun::Finish() {
   out.kn_nominal = NominalStiffness(scene_.species, config_.d);
   out.gamma_n = DampingRate(scene_.species);
   if (config_.outputs.final_particles) CopyFinalParticles(world_.particles(), &out);
+  CopyWallLayer(scene_, world_, &out);
   analyzers_->Collect(world_, &out);
   LogJobEnd(out, world_.list_builds());
   return out;

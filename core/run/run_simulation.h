@@ -94,6 +94,17 @@ struct RunOutput {
   std::vector<double> position, velocity, angular_velocity;
   std::vector<double> diameter;
   std::vector<int64_t> particle_id;
+  // /wall (rough walls): the wall spheres in the wall's own frame (flat W x 3, m; turned by
+  // wall_angle_rad about +x they are in the frame of /particles), their diameters, the backing
+  // shell, and the widest hole of the layer (core/scene/wall_holes.h) against the smallest bed
+  // particle.
+  std::vector<double> wall_position, wall_diameter;
+  double wall_angle_rad = 0.0;  // at the end of the run
+  double backing_shell_radius_m = 0.0;
+  double wall_largest_hole_m = 0.0;  // diameter of the largest sphere the layer lets through
+  double wall_largest_hole_position[3] = {0.0, 0.0, 0.0};  // its centre, wall frame, m
+  double bed_smallest_diameter_m = 0.0;
+  int64_t particles_behind_wall = 0;  // bed centres beyond the wall's mid-surface at the end
   // /fields (empty unless outputs.mean_fields)
   MeanFields fields;
   // Derived at the end of sampling from `fields` (and the particles, for recirculation and the

@@ -8,6 +8,7 @@
 #include "core/engine/rough_wall.h"
 #include "core/scene/bed_placement.h"
 #include "core/scene/rough_wall_generator.h"
+#include "core/scene/wall_holes.h"
 
 namespace dem {
 
@@ -19,6 +20,17 @@ Species SpeciesOf(const SimConfig& config) {
   species.friction = config.friction;
   species.wall_friction = config.wall_friction;
   return species;
+}
+
+double SetRoughWallAndShell(World& world, std::shared_ptr<const RoughWall> wall,
+                            double tumbler_radius) {
+  // The wall spheres are glued to the tumbler's shell, which they touch at R + d_w: that shell
+  // holds a bed particle which a vacancy of the monolayer lets through (the layer alone has
+  // nothing behind it, and such a particle would leave the tumbler).
+  const double shell = tumbler_radius + wall->diameter();
+  world.SetRoughWall(std::move(wall), tumbler_radius);
+  world.SetSmoothWall(shell);
+  return shell;
 }
 
 StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
@@ -59,7 +71,9 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
     if (stopped()) return cancelled;
     auto wall = std::make_shared<RoughWall>(std::move(centres), dw,
                                             0.5 * scene.d_max + 0.5 * dw + scene.skin);
-    world.SetRoughWall(wall, config.tumbler_radius);
+    scene.wall_hole = LargestWallHole(*wall, config.tumbler_radius + 0.5 * dw);
+    if (stopped()) return cancelled;
+    scene.backing_shell_radius = SetRoughWallAndShell(world, wall, config.tumbler_radius);
   } else {
     world.SetSmoothWall(config.tumbler_radius);
   }

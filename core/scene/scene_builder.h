@@ -12,6 +12,7 @@
 #include "core/engine/species.h"
 #include "core/engine/world.h"
 #include "core/scene/sim_config.h"
+#include "core/scene/wall_holes.h"
 
 namespace dem {
 
@@ -25,10 +26,19 @@ struct Scene {
   double d_max = 0.0;          // largest diameter of the size distribution, m
   double skin = 0.0;           // Verlet skin, m
   double region_height = 0.0;  // height of the placement region, m (settling waits its free fall)
+  // Rough walls only: the smooth shell behind the wall spheres (R + d_w), and the widest hole of
+  // their layer (core/scene/wall_holes.h).
+  double backing_shell_radius = 0.0;
+  WallHole wall_hole;
 };
 
 // The particle-particle and particle-wall parameters of the job.
 Species SpeciesOf(const SimConfig& config);
+
+// The rough wall of the SPEC (spheres whose inner surfaces are at `tumbler_radius`) and, behind it,
+// the shell they are glued to: a smooth sphere at R + d_w turning with them. Returns its radius.
+double SetRoughWallAndShell(World& world, std::shared_ptr<const RoughWall> wall,
+                            double tumbler_radius);
 
 // `threads`: the World's thread count (the run protocol chooses it). Errors: InvalidArgument when
 // the bed cannot be placed or the rough wall not generated (only for configs that bypassed

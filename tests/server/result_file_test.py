@@ -24,7 +24,7 @@ except ImportError as e:
         sys.exit(77)
     raise
 
-SPEC = {"fill": 0.05, "roughness": 0, "rpm": 60, "d": 0.008, "settleTime": 0.05,
+SPEC = {"fill": 0.05, "roughness": 0.006, "rpm": 60, "d": 0.008, "settleTime": 0.05,
         "warmupRevolutions": 0, "sampleRevolutions": 0.05, "threads": 1, "name": "béton",
         # more than 10 seeds, not sorted: the order of the file is theirs
         "outputs": {"trajectorySeedsX": [0.0, -0.05, -0.01, -0.04, -0.02, -0.03, -0.045, -0.015,
@@ -62,7 +62,7 @@ def test_the_file_has_every_group(result):
     g = set(groups(result))
     for name in ("/spec", "/provenance", "/summary", "/particles", "/fields", "/trajectories",
                  "/topography", "/profiles/free_surface_equator", "/profiles/streamwise",
-                 "/profiles/wall_a", "/profiles/wall_b", "/profiles/wall_c", "/band"):
+                 "/profiles/wall_a", "/profiles/wall_b", "/profiles/wall_c", "/band", "/wall"):
         assert name in g
     with h5py.File(result, "r") as f:
         assert f.attrs["format"] == "dem.v1.result"
@@ -136,7 +136,7 @@ def test_particles_carry_their_ids(result):
         assert ds.angular_velocity.attrs["units"] == "rad/s"
         assert ds.diameter.attrs["units"] == "m"
         r = np.sqrt((ds.position ** 2).sum("component"))
-        assert float(r.max()) < 0.07
+        assert float(r.max()) < 0.07 + SPEC["roughness"]  # at most behind the wall spheres
 
 
 def test_trajectories_keep_the_seed_order(result):
@@ -178,6 +178,28 @@ def test_profiles_and_topography_along_their_axes(result):
         with open_group(result, "topography/" + p) as ds:
             assert ds.surface_z.dims == ("x",) and ds.lower_z.dims == ("x",)
             assert ds.x.attrs["units"] == "m" and ds.surface_z.attrs["units"] == "m"
+
+
+def test_wall_layer_in_the_tumbler_frame(result):
+    dw = SPEC["roughness"]
+    with open_group(result, "wall") as ds, h5py.File(result, "r") as f:
+        summary = f["summary"].attrs
+        assert ds.position.dims == ("index", "component")
+        assert ds.diameter.dims == ("index",)
+        assert ds.position.attrs["units"] == "m" and ds.diameter.attrs["units"] == "m"
+        assert ds.sizes["index"] == int(summary["wall_particle_count"]) > 100
+        r = np.sqrt((ds.position ** 2).sum("component")).values
+        np.testing.assert_allclose(r, 0.07 + dw / 2, rtol=1e-12)
+        np.testing.assert_array_equal(ds.diameter.values, dw)
+        assert ds.attrs["backing_shell_radius_m"] == summary["backing_shell_radius_m"]
+        np.testing.assert_allclose(summary["backing_shell_radius_m"], 0.07 + dw, rtol=1e-12)
+        hole = summary["wall_largest_hole_m"]
+        assert 0 < hole < dw and ds.attrs["largest_hole_m"] == hole
+        np.testing.assert_allclose(np.linalg.norm(ds.attrs["largest_hole_position_m"]),
+                                   0.07 + dw / 2, rtol=1e-12)
+        smallest = float(f["particles/diameter"][:].min())
+        assert summary["bed_smallest_diameter_m"] == smallest
+        assert 0 <= summary["particles_behind_wall"] <= summary["particle_count"]
 
 
 def test_band_on_the_x_z_grid(result):
