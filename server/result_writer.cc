@@ -102,8 +102,16 @@ void WriteSummary(hid_t file, const RunOutput& out) {
   AttrDouble(sum, "free_surface_z0_m", ob.bulk.angle.z0_m);
   AttrDouble(sum, "surface_speed_m_s", ob.surface_speed_m_s());
   AttrDouble(sum, "flowing_layer_thickness_m", ob.flowing_layer_thickness_m());
+  const Recirculation& rc = ob.recirculation;
   AttrDouble(sum, "recirculation_time_s", ob.recirculation_time_s());
-  AttrInt(sum, "recirculation_particles", ob.recirculation.particles);
+  AttrDouble(sum, "recirculation_time_se_s", rc.time_se_s);
+  AttrString(sum, "recirculation_estimator", kRecirculationEstimator);
+  AttrInt(sum, "recirculation_particles", rc.particles);
+  AttrInt(sum, "recirculation_entries", rc.entries);
+  AttrInt(sum, "recirculation_particles_entered", rc.particles_entered);
+  AttrDouble(sum, "recirculation_window_s", rc.window_s);
+  AttrDouble(sum, "recirculation_time_complete_trips_s", rc.complete_trips_time_s);
+  AttrInt(sum, "recirculation_complete_trips_particles", rc.complete_trips_particles);
   AttrInt(sum, "complete", 1);
 }
 

@@ -1,5 +1,6 @@
 #include "core/analysis/recirculation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -24,8 +25,11 @@ void RecirculationTracker::Observe(const Particles& p, double t_s) {
     exit_s_.resize(n, -std::numeric_limits<double>::infinity());
     interval_sum_s_.resize(n, 0.0);
     intervals_.resize(n, 0);
+    entries_.resize(n, 0);
   }
   const bool first = observations_ == 0;
+  if (first) first_s_ = t_s;
+  const bool counting = !std::isnan(count_from_s_);  // this observation's entries are in W
   for (size_t k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(p.id[k]);
     if (i >= in_layer_.size()) continue;
@@ -43,12 +47,16 @@ void RecirculationTracker::Observe(const Particles& p, double t_s) {
     in_layer_[i] = 1;
     if (first) continue;  // already in the layer when the window opened: entry time unknown
     if (t_s - exit_s_[i] < min_bed_s_) continue;  // a dip, not a trip through the bed
+    if (counting) ++entries_[i];
     if (!std::isnan(last_entry_s_[i])) {
       interval_sum_s_[i] += t_s - last_entry_s_[i];
       ++intervals_[i];
     }
     last_entry_s_[i] = t_s;
   }
+  // W starts once the dip test can look back min_bed_s_ within the window (see the header).
+  if (!counting && t_s - first_s_ >= min_bed_s_) count_from_s_ = t_s;
+  last_s_ = t_s;
   ++observations_;
 }
 
@@ -58,10 +66,29 @@ Recirculation RecirculationTracker::Result() const {
   for (size_t i = 0; i < intervals_.size(); ++i) {
     if (intervals_[i] == 0) continue;
     sum += interval_sum_s_[i] / intervals_[i];
-    ++r.particles;
+    ++r.complete_trips_particles;
     r.intervals += intervals_[i];
   }
-  if (r.particles > 0) r.time_s = sum / static_cast<double>(r.particles);
+  if (r.complete_trips_particles > 0)
+    r.complete_trips_time_s = sum / static_cast<double>(r.complete_trips_particles);
+
+  r.particles = static_cast<int64_t>(entries_.size());
+  double sum_n2 = 0.0;
+  for (const int32_t e : entries_) {
+    r.entries += e;
+    if (e > 0) ++r.particles_entered;
+    sum_n2 += static_cast<double>(e) * e;
+  }
+  if (std::isnan(count_from_s_)) return r;
+  r.window_s = last_s_ - count_from_s_;
+  if (r.entries == 0 || r.window_s <= 0.0) return r;
+  const double n = static_cast<double>(r.particles), e = static_cast<double>(r.entries);
+  r.time_s = n * r.window_s / e;
+  if (r.particles > 1) {
+    const double mean = e / n;
+    const double var = std::max(0.0, (sum_n2 - n * mean * mean) / (n - 1.0));
+    r.time_se_s = r.time_s * std::sqrt(n * var) / e;
+  }
   return r;
 }
 

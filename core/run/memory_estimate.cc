@@ -238,8 +238,9 @@ JobMemoryEstimate EstimateJobMemory(const SimConfig& c, int64_t bed_particles,
                        (3 * slice * kElem<decltype(FieldFrame::slice_vy)> + kFrameMessageBytes);
     }
   }
-  // RecirculationTracker: in_layer, last_entry, exit, interval_sum (doubles), intervals (int32).
-  if (o.recirculation) e.recirculation_bytes = n * (1 + 3 * sizeof(double) + sizeof(int32_t));
+  // RecirculationTracker: in_layer, last_entry, exit, interval_sum (doubles), intervals and
+  // entries (int32).
+  if (o.recirculation) e.recirculation_bytes = n * (1 + 3 * sizeof(double) + 2 * sizeof(int32_t));
   // BandTracker: a tag per particle, the slab sums (doubles) and the closed snapshots (floats) up
   // to the horizon; a checkpoint copies the snapshots into one array.
   int64_t band_copy = 0, band_result = 0;

@@ -32,9 +32,12 @@ void LogJobEnd(const RunOutput& out, int64_t list_builds) {
   const Observables& ob = out.observables;
   spdlog::info(
       "dem job: angle of repose {:.3g} deg, surface speed {:.3g} m/s, flowing layer "
-      "{:.3g} m at the centre, recirculation {:.3g} s ({} particles), {} trajectories",
+      "{:.3g} m at the centre, recirculation {:.4g} +- {:.2g} s ({} entries of {} particles in "
+      "{:.3g} s; complete trips only: {:.4g} s, {} particles), {} trajectories",
       ob.angle_of_repose_deg(), ob.surface_speed_m_s(), ob.flowing_layer_thickness_m(),
-      ob.recirculation_time_s(), ob.recirculation.particles, ob.trajectories.size());
+      ob.recirculation_time_s(), ob.recirculation.time_se_s, ob.recirculation.entries,
+      ob.recirculation.particles, ob.recirculation.window_s, ob.recirculation.complete_trips_time_s,
+      ob.recirculation.complete_trips_particles, ob.trajectories.size());
   if (!ob.band_computed) return;
   const BandDeformation& b = ob.band;
   spdlog::info(

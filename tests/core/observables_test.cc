@@ -178,11 +178,20 @@ TEST(RecirculationTest, MeanIntervalBetweenEntriesPerParticle) {
   }
   EXPECT_EQ(tracker.observations(), 1000);
   const Recirculation r = tracker.Result();
-  EXPECT_EQ(r.particles, 2);
+  EXPECT_EQ(r.complete_trips_particles, 2);
   EXPECT_EQ(r.intervals, 8 + 4);  // entries at 1..9 s and at 1.5, 3.5, 5.5, 7.5, 9.5 s
-  EXPECT_NEAR(r.time_s, 0.5 * (1.0 + 2.0), 1e-9);
+  EXPECT_NEAR(r.complete_trips_time_s, 0.5 * (1.0 + 2.0), 1e-9);
+  // The renewal estimate: the 3 particles, 9 + 5 + 1 entries after the first 0.1 revolution
+  // (0.63 s, the first observation at least 2 pi / 10 s in), W = 9.99 - 0.63 s.
+  EXPECT_EQ(r.particles, 3);
+  EXPECT_EQ(r.entries, 15);
+  EXPECT_EQ(r.particles_entered, 3);
+  EXPECT_NEAR(r.window_s, 9.36, 1e-9);
+  EXPECT_NEAR(r.time_s, 3.0 * 9.36 / 15.0, 1e-9);
+  EXPECT_GT(r.time_se_s, 0.0);
 }
 
+// One entry, at 0.51 s: within the first 0.1 revolution (0.63 s), so no entry is counted in W.
 TEST(RecirculationTest, NoSecondEntryGivesNaN) {
   RecirculationTracker tracker(1.0, 0.1);
   Particles p;
@@ -192,8 +201,11 @@ TEST(RecirculationTest, NoSecondEntryGivesNaN) {
     tracker.Observe(p, 0.01 * k);
   }
   const Recirculation r = tracker.Result();
+  EXPECT_TRUE(std::isnan(r.complete_trips_time_s));
+  EXPECT_EQ(r.complete_trips_particles, 0);
   EXPECT_TRUE(std::isnan(r.time_s));
-  EXPECT_EQ(r.particles, 0);
+  EXPECT_EQ(r.entries, 0);
+  EXPECT_EQ(r.particles, 1);
 }
 
 }  // namespace

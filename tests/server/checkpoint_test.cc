@@ -74,18 +74,23 @@ void ExpectSameResult(const RunOutput& a, const RunOutput& b, const std::string&
     EXPECT_TRUE(SameBits(a.observables.trajectories[k].path, b.observables.trajectories[k].path));
   EXPECT_TRUE(SameBits(a.observables.band.compacity, b.observables.band.compacity));
   EXPECT_TRUE(SameBits(a.observables.band.initial_compacity, b.observables.band.initial_compacity));
-  for (auto [x, y] : {std::pair{a.simulated_time_s, b.simulated_time_s},
-                      {a.max_overlap_ratio, b.max_overlap_ratio},
-                      {a.kinetic_energy_j, b.kinetic_energy_j},
-                      {a.max_kinetic_energy_j, b.max_kinetic_energy_j},
-                      {a.max_centre_radius_m, b.max_centre_radius_m},
-                      {a.settle_time_s, b.settle_time_s},
-                      {a.observables.angle_of_repose_deg(), b.observables.angle_of_repose_deg()},
-                      {a.observables.surface_speed_m_s(), b.observables.surface_speed_m_s()},
-                      {a.observables.recirculation_time_s(), b.observables.recirculation_time_s()},
-                      {a.observables.band.time_s, b.observables.band.time_s}})
+  for (auto [x, y] :
+       {std::pair{a.simulated_time_s, b.simulated_time_s},
+        {a.max_overlap_ratio, b.max_overlap_ratio},
+        {a.kinetic_energy_j, b.kinetic_energy_j},
+        {a.max_kinetic_energy_j, b.max_kinetic_energy_j},
+        {a.max_centre_radius_m, b.max_centre_radius_m},
+        {a.settle_time_s, b.settle_time_s},
+        {a.observables.angle_of_repose_deg(), b.observables.angle_of_repose_deg()},
+        {a.observables.surface_speed_m_s(), b.observables.surface_speed_m_s()},
+        {a.observables.recirculation_time_s(), b.observables.recirculation_time_s()},
+        {a.observables.recirculation.time_se_s, b.observables.recirculation.time_se_s},
+        {a.observables.recirculation.complete_trips_time_s,
+         b.observables.recirculation.complete_trips_time_s},
+        {a.observables.band.time_s, b.observables.band.time_s}})
     EXPECT_TRUE(SameBits(x, y)) << x << " vs " << y;
   EXPECT_EQ(a.observables.recirculation.intervals, b.observables.recirculation.intervals);
+  EXPECT_EQ(a.observables.recirculation.entries, b.observables.recirculation.entries);
 }
 
 SimConfig SmallScene(double d, double fill, double roughness, int threads) {

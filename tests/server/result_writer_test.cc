@@ -125,6 +125,14 @@ TEST(ResultWriter, WritesTheObservables) {
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "flowing_layer_thickness_m"), 0.012);
   EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "recirculation_time_s"), 2.75);
   EXPECT_EQ(testing::ReadIntAttr(f, "summary", "recirculation_particles"), 99);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "recirculation_time_se_s"), 0.02);
+  EXPECT_EQ(testing::ReadStringAttr(f, "summary", "recirculation_estimator"), "renewal: N W / E");
+  EXPECT_EQ(testing::ReadIntAttr(f, "summary", "recirculation_entries"), 150);
+  EXPECT_EQ(testing::ReadIntAttr(f, "summary", "recirculation_particles_entered"), 90);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "recirculation_window_s"), 4.125);
+  EXPECT_DOUBLE_EQ(testing::ReadDoubleAttr(f, "summary", "recirculation_time_complete_trips_s"),
+                   2.25);
+  EXPECT_EQ(testing::ReadIntAttr(f, "summary", "recirculation_complete_trips_particles"), 60);
   // /trajectories: one row per seed in seed order, paths padded with NaN to the longest
   using Names = std::vector<std::string>;
   EXPECT_EQ(testing::ReadIntAttr(f, "trajectories", "count"), 2);
@@ -267,8 +275,9 @@ TEST(ResultWriter, ObservablesNotComputedAreNaNOrAbsent) {
   ASSERT_TRUE(WriteResultFile(path, EffectiveSpec(*config, spec), *config, out).ok());
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
-  for (const char* a : {"angle_of_repose_deg", "surface_speed_m_s", "flowing_layer_thickness_m",
-                        "recirculation_time_s"})
+  for (const char* a :
+       {"angle_of_repose_deg", "surface_speed_m_s", "flowing_layer_thickness_m",
+        "recirculation_time_s", "recirculation_time_se_s", "recirculation_time_complete_trips_s"})
     EXPECT_TRUE(std::isnan(testing::ReadDoubleAttr(f, "summary", a))) << a;
   for (const char* g : {"trajectories", "topography", "profiles", "band"})
     EXPECT_EQ(H5Lexists(f, g, H5P_DEFAULT), 0) << g;

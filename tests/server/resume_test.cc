@@ -42,9 +42,10 @@ void ExpectSameResult(const std::string& reference, const std::string& result) {
   }
   hid_t a = H5Fopen(reference.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   hid_t b = H5Fopen(result.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  for (const char* name : {"simulated_time_s", "max_overlap_ratio", "kinetic_energy_J",
-                           "max_kinetic_energy_J", "max_centre_radius_m", "settle_time_s",
-                           "angle_of_repose_deg", "surface_speed_m_s", "recirculation_time_s"}) {
+  for (const char* name :
+       {"simulated_time_s", "max_overlap_ratio", "kinetic_energy_J", "max_kinetic_energy_J",
+        "max_centre_radius_m", "settle_time_s", "angle_of_repose_deg", "surface_speed_m_s",
+        "recirculation_time_s", "recirculation_time_se_s", "recirculation_time_complete_trips_s"}) {
     const double x = testing::ReadDoubleAttr(a, "summary", name);
     const double y = testing::ReadDoubleAttr(b, "summary", name);
     EXPECT_TRUE(std::memcmp(&x, &y, sizeof x) == 0) << name << ": " << x << " vs " << y;

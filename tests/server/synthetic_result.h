@@ -105,7 +105,13 @@ inline void AddObservables(RunOutput& out) {
   o.wall_c.particle_slip.count = 17;
   o.recirculation_computed = true;
   o.recirculation.time_s = 2.75;
+  o.recirculation.time_se_s = 0.02;
   o.recirculation.particles = 99;
+  o.recirculation.entries = 150;
+  o.recirculation.particles_entered = 90;
+  o.recirculation.window_s = 4.125;
+  o.recirculation.complete_trips_time_s = 2.25;
+  o.recirculation.complete_trips_particles = 60;
 }
 
 // Writes `out` as the result of `spec` (validated with the default limits); false if either fails.
