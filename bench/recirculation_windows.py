@@ -90,17 +90,25 @@ def main():
             print("window %g rev, seed %d: renewal %.4f +- %.4f s, complete trips %.4f s (%.0f s wall)"
                   % (w, seed, r["T"], r["se"], r["old"], r["wall"]), file=sys.stderr, flush=True)
     longest = max(windows)
+    # The same seed, settling and warm-up give the same trajectory (one thread), so a shorter
+    # window is the start of a longer one and the part a window adds to the previous one has its
+    # own renewal estimate N (W_b - W_a) / (E_b - E_a): the entry rate later in the run.
     lines = ["| window (rev) | seed | W (s) | entries E / particles N (entered) | renewal T = N W / E (s) | "
-             "its SE (s) | T - T(%g rev) in SE | complete trips, former (s) (particles) | wall (s) |"
-             % longest,
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for w in windows:
-        for seed in seeds:
+             "its SE (s) | T - T(%g rev) in SE | T of the part added to the previous window (s) | "
+             "complete trips, former (s) (particles) | wall (s) |" % longest,
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for seed in seeds:
+        for k, w in enumerate(windows):
             r, ref = rows[(w, seed)], rows[(longest, seed)]
             z = "-" if w == longest else "%+.2f" % ((r["T"] - ref["T"]) / math.hypot(r["se"], ref["se"]))
-            lines.append("| %g | %d | %.3f | %d / %d (%d) | %.4f | %.4f | %s | %.4f (%d) | %.0f |"
+            part = "-"
+            if k > 0:
+                a = rows[(windows[k - 1], seed)]
+                part = "%.4f (%g-%g rev)" % (r["N"] * (r["W"] - a["W"]) / (r["E"] - a["E"]),
+                                             windows[k - 1], w)
+            lines.append("| %g | %d | %.3f | %d / %d (%d) | %.4f | %.4f | %s | %s | %.4f (%d) | %.0f |"
                          % (w, seed, r["W"], r["E"], r["N"], r["entered"], r["T"], r["se"], z,
-                            r["old"], r["old_n"], r["wall"]))
+                            part, r["old"], r["old_n"], r["wall"]))
     if len(seeds) > 1:
         lines += ["", "| window (rev) | renewal, mean of seeds (s) | seed-to-seed SD (s) | "
                   "mean SE (s) | complete trips, mean of seeds (s) | its seed-to-seed SD (s) |",

@@ -44,7 +44,8 @@
 // the sample variance of n_i (delta method on T = N W / E). What it leaves out: fluctuations of the
 // whole flow shared by every particle (they make it an underestimate), and it counts a lasting
 // spread of trip times between particles (the bed's centre against its wall) as noise (an
-// overestimate). Compare seeds for the full floor (bench/RESULTS.md, issue 18).
+// overestimate). On bench-4mm the first leads: sub-windows of one run differ by about 3 of these
+// standard errors, so compare seeds for the full floor (bench/RESULTS.md, issue 18).
 //
 // The former estimate, kept as complete_trips_time_s (/summary
 // recirculation_time_complete_trips_s): the mean over particles of each particle's mean interval
