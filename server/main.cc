@@ -8,7 +8,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -402,9 +405,69 @@ void AddRunCommand(CLI::App* run, dem::ForegroundOptions& fg, std::string& inter
                 "as unstable (bench/stability_sweep.py); the runtime guards still stop it");
 }
 
+// OpenMP's wait policy. libgomp reads OMP_WAIT_POLICY and GOMP_SPINCOUNT once, in its constructor
+// (before main), and by default a thread that waits at a barrier or between parallel regions
+// spins 300,000 pause instructions first (about 7 ms on this project's EPYC, 20-35 ns each): with
+// the cores shared (another job, the other worker of `demd serve`, a busy loop) that spin takes
+// the core that the thread it waits for needs (issue 19: a 2-thread job 5.7 times slower beside
+// another one). So when the user set neither variable, demd sets kOmpWaitVariable and re-executes
+// itself once (the same pid, argv and environment, marked by kOmpChosenMarker); a user's choice is
+// kept. Measured on bench-4mm (bench/RESULTS.md, "Contention (issue 19, item 1)"):
+// the 2-thread job beside another engineer's job ran at 3.1e6 and 2.7e6 particle-steps/s with
+// libgomp's default, 8.0e6 and 7.2e6 with GOMP_SPINCOUNT=1000 (25-35 us) and 8.5e6 and 8.4e6
+// with OMP_WAIT_POLICY=passive (no spin: the futex at once); with a busy loop added, 4.2e6 and
+// 4.9e6 against 6.8e6 and 5.9e6 (runs of 6 to 25 s, 7,000 steps). Passive it is. What a spin
+// would save on idle cores is a futex wake per parallel region (a few per step, 5-10 us each);
+// the machine was never idle while this was measured, so the 0-competitor row of
+// bench/contention.sh against the former binary is what bounds that cost.
+constexpr const char* kOmpWaitVariable = "OMP_WAIT_POLICY";
+constexpr const char* kOmpWaitValue = "passive";
+constexpr const char* kOmpChosenMarker = "DEMD_OMP_WAIT_CHOSEN";
+
+// Re-executes demd with the wait policy set, for the commands that simulate (serve, run) when the
+// environment sets none; returns only if it did not (then OmpWaitPolicyLine says why).
+void ChooseOmpWaitPolicy(int argc, char** argv) {
+  if (argc < 2 || (std::strcmp(argv[1], "serve") != 0 && std::strcmp(argv[1], "run") != 0)) return;
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr || std::getenv("GOMP_SPINCOUNT") != nullptr) return;
+  if (std::getenv(kOmpChosenMarker) != nullptr) return;  // the exec happened but lost the variable
+  setenv(kOmpWaitVariable, kOmpWaitValue, 1);
+  setenv(kOmpChosenMarker, "1", 1);
+  execv("/proc/self/exe", argv);
+  const int error = errno;  // exec failed: run with libgomp's default, and say so
+  unsetenv(kOmpWaitVariable);
+  setenv(kOmpChosenMarker, std::strerror(error), 1);
+}
+
+// One line for the log: which wait policy this process's OpenMP runs with, and who chose it.
+std::string OmpWaitPolicyLine() {
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  const char* spins = std::getenv("GOMP_SPINCOUNT");
+  const char* marker = std::getenv(kOmpChosenMarker);
+  std::string line = "OpenMP waits: ";
+  if (policy == nullptr && spins == nullptr) {
+    line += "libgomp's default (300000 spins)";
+  } else {
+    if (policy != nullptr) line += std::string("OMP_WAIT_POLICY=") + policy + " ";
+    if (spins != nullptr) line += std::string("GOMP_SPINCOUNT=") + spins + " ";
+    line.pop_back();
+  }
+  if (marker == nullptr) {
+    line += ", from the environment";
+  } else if (std::strcmp(marker, "1") == 0) {
+    line += ", set by demd";
+  } else {
+    line += std::string(", demd could not re-execute itself to set ") + kOmpWaitVariable + "=" +
+            kOmpWaitValue + " (" + marker + ")";
+  }
+  // Children (a Slurm batch `demd run`, subprocesses) see the variable as the environment's.
+  unsetenv(kOmpChosenMarker);
+  return line;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  ChooseOmpWaitPolicy(argc, argv);
 #if defined(DEM_ISA_X86_64_V3)
   // Built for x86-64-v3 (CMakeLists.txt, DEM_ISA): refuse clearly rather than die of SIGILL.
   __builtin_cpu_init();
@@ -422,6 +485,12 @@ int main(int argc, char** argv) {
   CLI::App app{"demd: tumbler DEM server"};
   app.set_version_flag("--version", dem::VersionLine("demd"), "Print the version and git commit");
   app.require_subcommand(1);
+  app.footer(
+      std::string("Environment: with neither OMP_WAIT_POLICY nor GOMP_SPINCOUNT set, serve and run "
+                  "set ") +
+      kOmpWaitVariable + "=" + kOmpWaitValue +
+      " (waiting OpenMP threads sleep instead of spinning, so that a shared core goes to "
+      "the thread waited for); either variable set is kept.");
 
   ServeFlags serve_flags;
   CLI::App* serve =
@@ -434,6 +503,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
+  spdlog::info("{}", OmpWaitPolicyLine());
   auto interval =
       dem::ParseDurationSeconds(*serve ? serve_flags.checkpoint_interval : run_interval);
   if (!interval.ok()) {

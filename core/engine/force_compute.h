@@ -17,12 +17,12 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <thread>
 #include <vector>
 
 #include <omp.h>
 
 #include "core/engine/contact_law.h"
+#include "core/engine/flag_wait.h"
 #include "core/engine/neighbor_list.h"
 #include "core/engine/particles.h"
 #include "core/engine/simd.h"
@@ -118,14 +118,16 @@ class PairForceCompute {
   std::vector<Buffer> buffers_;
   // done_[t].epoch == epoch once thread t's pass of the current call is complete (its forces and
   // buffer written). One cache line each, so that a thread's store does not evict the others'.
+  // 32 bits so that std::atomic::wait sleeps on the flag itself (core/engine/flag_wait.h); the
+  // epoch skips 0 when it wraps, so a fresh flag never reads as done.
   struct alignas(64) Flag {
-    std::atomic<uint64_t> epoch{0};
+    std::atomic<uint32_t> epoch{0};
     Flag() = default;
     Flag(const Flag&) {}  // a copied World starts with fresh flags
     Flag& operator=(const Flag&) { return *this; }
   };
   std::vector<Flag> done_;
-  uint64_t epoch_ = 0;
+  uint32_t epoch_ = 0;
 };
 
 // Each thread walks its rows in blocks of kBlockRows, three passes per block:
@@ -157,7 +159,8 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
     buffers_.assign(threads, Buffer());
     done_ = std::vector<Flag>(threads);
   }
-  const uint64_t epoch = ++epoch_;
+  if (++epoch_ == 0) epoch_ = 1;
+  const uint32_t epoch = epoch_;
   if (threads > 1) {
     for (Buffer& b : buffers_) {
       if (b.f.size() != n) b.f.assign(n, Vec3::Zero());
@@ -379,12 +382,17 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
     // finish the rest. Lower threads read positions and velocities only below `split`, so the kick
     // of the rows above it cannot race with them.
     const size_t split = std::clamp<size_t>(list.reach_[i0], i0, i1);
-    done_[t].epoch.store(epoch, std::memory_order_release);
+    // Only higher threads wait for t's flag, so the last thread has none to publish. A wait spins
+    // briefly, yields, then sleeps (AwaitFlag): a waiter must not hold a core that the thread it
+    // waits for needs.
+    if (t + 1 < nt) {
+      PublishFlag(done_[t].epoch, epoch);
+    } else {
+      done_[t].epoch.store(epoch, std::memory_order_release);
+    }
     rows_done(split, i1, &max_ratio);
     for (int u = 0; u < t; ++u) {
-      for (int spin = 0; done_[u].epoch.load(std::memory_order_acquire) != epoch; ++spin) {
-        if (spin > 4096) std::this_thread::yield();
-      }
+      AwaitFlag(done_[u].epoch, epoch);
       Buffer& b = buffers_[u];
       const size_t end = std::min(split, b.hi);
       for (size_t k = i0; k < end; ++k) {
