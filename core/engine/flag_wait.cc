@@ -15,7 +15,7 @@ inline void CpuRelax() {
 
 // The budgets, measured on bench-4mm (bench/RESULTS.md, "Contention (issue 19, item 1)"):
 // the wait of thread 1 for thread 0 (7,000 force calls of a 2-thread job, another engineer's job
-// on the cores) either ends at once or within a few microseconds (71% at the first load, under 1%
+// on the cores) either ends at once or within a few microseconds (71% at the first load, 2%
 // between 1 and 16,384 spins) or lasts longer than 16,384 spins (27%: thread 0 was preempted),
 // so spinning longer than a few microseconds buys nothing and takes the core from thread 0.
 // 256 spins of a pause (20-35 ns each on the AMD EPYC of bench/RESULTS.md) is 5-9 us; a yield
