@@ -10,8 +10,9 @@
 // stiffness (tc = 1e-4 s) but with the coarsest allowed step, tc/10, until it is at rest: the same
 // springs, so switching to tc/50 afterwards releases nothing, at a fifth of the settling cost. The
 // settled state is cached in DIR (key: d, fill, seed) and shared by the smooth and rough runs and
-// by every thread count. The timed world then rotates at 15 rpm at dt = tc/50: `--warm-steps`
-// untimed, `--steps` timed. Prints one JSON line.
+// by every thread count. The timed world then rotates at 15 rpm at dt = tc/50 (or `--tc`,
+// `--dt-fraction`, e.g. the fast preset's 5e-4 s and 10): `--warm-steps` untimed, `--steps` timed.
+// Prints one JSON line.
 //
 // Memory: VmHWM (peak resident set) is reset through /proc/self/clear_refs once the cache is loaded
 // and the rough wall generated, so the figure counts what the world allocates for the bed (lists,
@@ -31,6 +32,7 @@
 #include <vector>
 
 #include "core/engine/rough_wall.h"
+#include "core/engine/skin_policy.h"
 #include "core/engine/species.h"
 #include "core/engine/world.h"
 #include "core/scene/bed_placement.h"
@@ -45,9 +47,12 @@ struct Args {
   double d = 0.004, fill = 0.3, roughness = 0.0, rpm = 15.0;
   int threads = 1;
   long steps = 2000, warm_steps = 1000;
-  double skin_fraction = 0.2;
-  double theta = 0.0;    // wall angle of the cached state, rad
-  double spin_up = 0.0;  // s of rotation at tc/10 before the timed run (cached)
+  double skin_fraction = 0.2;  // the first build's with --adaptive-skin 1
+  bool adaptive_skin = false;  // the skin follows the step (core/engine/skin_policy.h)
+  double tc = 1e-4;            // collision time of the timed run, s
+  double dt_fraction = 50.0;   // steps per collision of the timed run
+  double theta = 0.0;          // wall angle of the cached state, rad
+  double spin_up = 0.0;        // s of rotation at tc/10 before the timed run (cached)
   int reorder_every = 10;
   std::string cache = ".";
   uint64_t seed = 1;
@@ -116,10 +121,12 @@ void Save(const std::string& path, const State& s) {
   std::rename(tmp.c_str(), path.c_str());
 }
 
-dem::WorldConfig Config(const Args& a, double dt_fraction) {
+dem::WorldConfig Config(const Args& a, double tc, double dt_fraction) {
   dem::WorldConfig wc;
-  wc.dt = 1e-4 / dt_fraction;
+  wc.species.collision_time = tc;
+  wc.dt = tc / dt_fraction;
   wc.skin = a.skin_fraction * 1.05 * a.d;
+  wc.adaptive_skin = a.adaptive_skin;
   wc.threads = a.threads;
   wc.reorder_every = a.reorder_every;
   return wc;
@@ -150,7 +157,7 @@ State Settle(const Args& a, const dem::SimConfig& c, int64_t n) {
     std::cerr << placed.status().message() << "\n";
     std::exit(2);
   }
-  dem::World world(Config(a, 10.0));
+  dem::World world(Config(a, 1e-4, 10.0));
   for (size_t k = 0; k < placed->position.size(); ++k)
     world.AddParticle(placed->position[k], Vec3::Zero(), placed->diameter[k]);
   world.SetSmoothWall(c.tumbler_radius);
@@ -173,7 +180,9 @@ std::shared_ptr<dem::RoughWall> MakeWall(const Args& a, const dem::SimConfig& c,
   return std::make_shared<dem::RoughWall>(
       dem::GenerateRoughWallCentres(c.tumbler_radius + 0.5 * a.roughness, a.roughness,
                                     a.seed ^ 0x9E3779B97F4A7C15ull),
-      a.roughness, 0.5 * 1.05 * a.d + 0.5 * a.roughness + skin);
+      a.roughness,
+      0.5 * 1.05 * a.d + 0.5 * a.roughness +
+          (a.adaptive_skin ? dem::SkinPolicy::kMaxFraction * 1.05 * a.d : skin));
 }
 
 // Fills `world` with the particles of `s` inside the tumbler of `a` (its wall, speed and angle).
@@ -196,7 +205,7 @@ void Populate(const Args& a, const dem::SimConfig& c, const State& s,
 // some milliseconds, and a timed run from rest would average over it (fewer contacts, faster) for
 // a small bed and not for a large one, whose run covers a shorter time.
 State SpinUp(const Args& a, const dem::SimConfig& c, const State& settled) {
-  const dem::WorldConfig wc = Config(a, 10.0);
+  const dem::WorldConfig wc = Config(a, 1e-4, 10.0);
   dem::World world(wc);
   Populate(a, c, settled, MakeWall(a, c, wc.skin), &world);
   const auto t0 = std::chrono::steady_clock::now();
@@ -221,6 +230,9 @@ Args ParseArgs(int argc, char** argv) {
     else if (key == "--steps") a.steps = std::atol(val);
     else if (key == "--warm-steps") a.warm_steps = std::atol(val);
     else if (key == "--skin-fraction") a.skin_fraction = std::atof(val);
+    else if (key == "--adaptive-skin") a.adaptive_skin = std::atoi(val) != 0;
+    else if (key == "--tc") a.tc = std::atof(val);
+    else if (key == "--dt-fraction") a.dt_fraction = std::atof(val);
     else if (key == "--theta") a.theta = std::atof(val);
     else if (key == "--spin-up") a.spin_up = std::atof(val);
     else if (key == "--reorder-every") a.reorder_every = std::atoi(val);
@@ -279,7 +291,7 @@ int main(int argc, char** argv) {
   const int64_t n = dem::BedParticleCount(c);
   State state = InitialState(a, c, n);
 
-  const dem::WorldConfig wc = Config(a, 50.0);
+  const dem::WorldConfig wc = Config(a, a.tc, a.dt_fraction);
   std::shared_ptr<dem::RoughWall> wall = MakeWall(a, c, wc.skin);
   malloc_trim(0);
   {
@@ -306,13 +318,13 @@ int main(int argc, char** argv) {
       "\"steps\": %ld, \"seconds\": %.4f, \"particle_steps_per_s\": %.4g, \"list_builds\": %lld, "
       "\"steps_per_build\": %.1f, \"list_pairs_per_particle\": %.3f, "
       "\"contacts_per_particle\": %.3f, \"peak_rss_above_base_bytes_per_particle\": %.1f, "
-      "\"max_overlap_ratio\": %.4f, \"state_hash\": \"%016llx\"}\n",
+      "\"max_overlap_ratio\": %.4f, \"skin_at_end\": %.4g, \"state_hash\": \"%016llx\"}\n",
       static_cast<long long>(n), world.wall_particle_count(), a.d, a.roughness, world.threads(),
       a.steps, secs, static_cast<double>(n) * static_cast<double>(a.steps) / secs,
       static_cast<long long>(builds), builds > 0 ? static_cast<double>(a.steps) / builds : 0.0,
       static_cast<double>(world.neighbor_list().pair_count()) / static_cast<double>(n),
       static_cast<double>(touching) / static_cast<double>(n),
       1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n),
-      world.TakeMaxOverlapRatio(), static_cast<unsigned long long>(hash));
+      world.TakeMaxOverlapRatio(), world.skin(), static_cast<unsigned long long>(hash));
   return 0;
 }

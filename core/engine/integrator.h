@@ -79,8 +79,10 @@ class VelocityVerlet {
 
   // Second half kick with the forces at the new positions, on particles [begin, end): World runs
   // it inside the force loop's parallel region, each thread on its own rows.
+  // Out of line (one call per thread and step), so that a profile tells it from the pair loop
+  // around it (bench/time_split.sh).
   template <bool kRotation>
-  void KickRange(Particles& p, size_t begin, size_t end) const {
+  [[gnu::noinline]] void KickRange(Particles& p, size_t begin, size_t end) const {
     const double h = 0.5 * dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     const int64_t b = static_cast<int64_t>(begin), n = static_cast<int64_t>(end);

@@ -109,7 +109,7 @@ void RoughWallContacts::Visit(Archive& ar, size_t n) {
 
 bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, int threads) const {
   const double c = std::cos(theta), s = std::sin(theta);
-  const double limit2 = 0.25 * skin_ * skin_;
+  const double limit2 = skin_ * skin_;
   const int64_t m = static_cast<int64_t>(particles_.size());
   // Every step, over the whole wall shell: shared between the threads once the shell is large
   // enough to pay for a fork and join (a few microseconds).
@@ -122,6 +122,25 @@ bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, int threa
     worst = std::max(worst, (xt - x_ref_tumbler_[q]).squaredNorm());
   }
   return worst > limit2;
+}
+
+}  // namespace dem
+
+namespace dem {
+
+std::vector<std::pair<uint32_t, uint32_t>> RoughWallContacts::TouchingPairs(const Particles& p,
+                                                                            double theta) const {
+  const double c = std::cos(theta), s = std::sin(theta);
+  const double rw = 0.5 * wall_->diameter();
+  std::vector<std::pair<uint32_t, uint32_t>> out;
+  for (uint32_t i : particles_) {
+    for (uint32_t q = start_[i]; q < start_[i + 1]; ++q) {
+      const Vec3 centre = RotateX(wall_->centre(k_[q]), c, s);
+      const double reach = p.radius[i] + rw;
+      if ((p.x[i] - centre).squaredNorm() < reach * reach) out.emplace_back(i, k_[q]);
+    }
+  }
+  return out;
 }
 
 }  // namespace dem

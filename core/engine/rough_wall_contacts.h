@@ -6,13 +6,16 @@
 // theta) to evaluate the contact with the same kernel as everywhere (infinite mass, wall velocity
 // Omega x r_w).
 //
-// The list stays valid while no candidate has moved more than skin/2 in the tumbler frame (the wall
-// turning under a resting particle counts), in addition to the lab-frame test of the pair list.
+// The list stays valid while no candidate has moved more than skin in the tumbler frame (the wall
+// turning under a resting particle counts): the wall particles do not move in that frame, so a
+// contact missed at the build needs the whole skin, not half of it as between two moving
+// particles. The lab-frame test of the pair list (skin/2) keeps the other particles away.
 #pragma once
 
 #include <cmath>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/engine/archive.h"
@@ -47,13 +50,14 @@ class RoughWallContacts {
   // NeighborList::Build.
   void Build(const Particles& p, double theta, const std::vector<uint32_t>& previous_index,
              int threads);
-  // True when a candidate moved more than skin/2 in the tumbler frame since the build.
+  // True when a candidate moved more than skin in the tumbler frame since the build.
   bool NeedsRebuild(const Particles& p, double theta, int threads = 1) const;
 
   // Adds the forces of candidate particles [begin, end) of `particles()`; omega about x.
   template <bool kFriction>
-  void AddForces(const ContactParams& params, double dt, double omega, double theta, size_t begin,
-                 size_t end, Particles& p, double* max_overlap_ratio);
+  [[gnu::noinline]] void AddForces(const ContactParams& params, double dt, double omega,
+                                   double theta, size_t begin, size_t end, Particles& p,
+                                   double* max_overlap_ratio);
 
   // The candidate pairs, their histories and reference positions, for checkpoints (the wall
   // particles themselves are regenerated from the job's seed). `n`: the bed particle count.
@@ -63,6 +67,9 @@ class RoughWallContacts {
   const std::vector<uint32_t>& particles() const { return particles_; }
   // Candidate wall particles of bed particle i.
   uint32_t candidates(size_t i) const { return start_[i + 1] - start_[i]; }
+  // (bed particle, wall particle) pairs that overlap at angle theta, from the candidates (tests
+  // compare them with a search of the whole wall).
+  std::vector<std::pair<uint32_t, uint32_t>> TouchingPairs(const Particles& p, double theta) const;
 
  private:
   std::shared_ptr<const RoughWall> wall_;

@@ -88,10 +88,12 @@ struct SmoothSphereWall {
   }
 
   // Adds wall forces to candidates [begin, end) of the list; omega is the tumbler's angular
-  // velocity.
+  // velocity. Out of line, as each wall's: one call per thread and step, and a profile tells the
+  // walls from the pair loop (bench/time_split.sh).
   template <bool kFriction>
-  void AddForces(const ContactParams& params, double dt, const Vec3& omega, size_t begin,
-                 size_t end, Particles& p, double* max_overlap_ratio) {
+  [[gnu::noinline]] void AddForces(const ContactParams& params, double dt, const Vec3& omega,
+                                   size_t begin, size_t end, Particles& p,
+                                   double* max_overlap_ratio) {
     for (size_t c = begin; c < end; ++c) {
       const uint32_t i = candidates[c];
       const double dist = p.x[i].norm();
@@ -117,8 +119,8 @@ struct PlaneWall {
   void Visit(Archive& ar) { ar.Field("zeta", zeta); }
 
   template <bool kFriction>
-  void AddForces(const ContactParams& params, double dt, size_t begin, size_t end, Particles& p,
-                 double* max_overlap_ratio) {
+  [[gnu::noinline]] void AddForces(const ContactParams& params, double dt, size_t begin, size_t end,
+                                   Particles& p, double* max_overlap_ratio) {
     for (size_t i = begin; i < end; ++i) {
       const double delta = p.radius[i] - (p.x[i] - point).dot(normal);
       if (delta <= 0.0) {

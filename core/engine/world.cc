@@ -5,6 +5,8 @@
 
 #include <omp.h>
 
+#include "core/engine/skin_policy.h"
+
 namespace dem {
 
 World::World(const WorldConfig& config)
@@ -48,7 +50,9 @@ void World::AddPlaneWall(const Vec3& point, const Vec3& normal) {
 
 void World::Prepare() {
   const size_t n = p_.size();
-  skin_ = config_.skin > 0.0 ? config_.skin : 0.4 * r_max_;
+  // An adapted skin is kept across a re-preparation (a changed wall angle, say).
+  if (!config_.adaptive_skin || skin_ <= 0.0)
+    skin_ = config_.skin > 0.0 ? config_.skin : 0.4 * r_max_;
   list_.set_skin(skin_);
   if (smooth_) smooth_->zeta.resize(n, Vec3::Zero());
   for (PlaneWall& plane : planes_) plane.zeta.resize(n, Vec3::Zero());
@@ -65,7 +69,14 @@ void World::Prepare() {
   forces_valid_ = true;
 }
 
-void World::Rebuild() {
+void World::Rebuild(double max_d2) {
+  if (config_.adaptive_skin && max_d2 >= 0.0 && steps_since_build_ > 0) {
+    skin_ = SkinPolicy::Choose(std::sqrt(max_d2) / static_cast<double>(steps_since_build_),
+                               2.0 * r_max_);
+    list_.set_skin(skin_);
+    if (rough_) rough_->set_skin(skin_);
+  }
+  steps_since_build_ = 0;
   // Sorting the arrays by cell keeps neighbours close in memory and keeps each thread's reactions
   // within a short index range (see PairForceCompute).
   std::vector<uint32_t> order;
@@ -109,8 +120,9 @@ void World::StepImpl() {
                                                      config_.threads);
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
+  ++steps_since_build_;
   if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, config_.threads)))
-    Rebuild();
+    Rebuild(d2);
   ComputeForces<kFriction, true>();
   ++steps_;
 }

@@ -33,6 +33,9 @@ struct WorldConfig {
   double dt = 2e-6;                      // s
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);  // m/s^2
   double skin = 0.0;                     // Verlet skin, m; 0 = 0.2 x the largest diameter
+  // The skin follows the step: chosen at each list build from the largest displacement per step
+  // since the last build (core/engine/skin_policy.h); `skin` is then the first build's.
+  bool adaptive_skin = false;
   int threads = 1;
   int reorder_every = 10;  // list builds between sorts of the arrays by cell; 0 = never
 };
@@ -54,11 +57,13 @@ class World {
     theta_ = theta;
     ready_ = false;
   }
-  // Changes the Verlet skin (0 = default) and the re-sort interval; lists are rebuilt before the
-  // next step, keeping the contact histories and the current forces.
+  // Changes the Verlet skin (0 = default; with adaptive_skin, the next build's) and the re-sort
+  // interval; lists are rebuilt before the next step, keeping the contact histories and the
+  // current forces.
   void SetNeighborParameters(double skin, int reorder_every) {
     config_.skin = skin;
     config_.reorder_every = reorder_every;
+    skin_ = 0.0;
     ready_ = false;
   }
 
@@ -82,7 +87,7 @@ class World {
   double tumbler_angle() const { return theta_; }
   double tumbler_angular_velocity() const { return omega_; }
   bool friction() const { return friction_; }
-  double skin() const { return skin_; }
+  double skin() const { return skin_; }  // the current list's
   int threads() const { return config_.threads; }
   const NeighborList& neighbor_list() const { return list_; }
   int64_t list_builds() const { return list_.builds(); }
@@ -107,6 +112,11 @@ class World {
   // Pairs (i < j, current indices) whose spheres overlap, from the neighbour list (tests compare it
   // with a brute-force search).
   std::vector<std::pair<uint32_t, uint32_t>> TouchingPairs() const;
+  // (bed particle, wall particle) pairs of the rough wall that overlap, from its contact lists.
+  std::vector<std::pair<uint32_t, uint32_t>> TouchingRoughWallPairs() const {
+    return rough_ ? rough_->TouchingPairs(p_, theta_)
+                  : std::vector<std::pair<uint32_t, uint32_t>>{};
+  }
 
   // The whole dynamic state (particles with their forces, neighbour list and histories, wall
   // contacts, wall angle, time, step), for checkpoints. Restoring needs a World built for the
@@ -117,7 +127,9 @@ class World {
 
  private:
   void Prepare();
-  void Rebuild();
+  // `max_d2`: the largest squared displacement since the last build, when a step asks for the
+  // build (the adaptive skin's measurement); < 0 otherwise.
+  void Rebuild(double max_d2 = -1.0);
   template <bool kFriction>
   void StepImpl();
   // Forces at the current positions; with kKick also the closing half kick of the step.
@@ -140,6 +152,7 @@ class World {
   double theta_ = 0.0;
   double time_ = 0.0;
   int64_t steps_ = 0;
+  int64_t steps_since_build_ = 0;
   bool ready_ = false;         // lists match the scene
   bool forces_valid_ = false;  // p_.f / torque hold the forces of the current state
   double max_overlap_ratio_ = 0.0;

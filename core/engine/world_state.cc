@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/engine/skin_policy.h"
 #include "core/engine/world.h"
 
 namespace dem {
@@ -47,15 +48,22 @@ void World::Visit(Archive& ar) {
   }
   const double r_max = r_max_;
   const double skin = config_.skin > 0.0 ? config_.skin : 0.4 * r_max_;
+  const double d_max = 2.0 * r_max_;
   ar.Field("time", time_);
   ar.Field("steps", steps_);
   ar.Field("tumbler_angle", theta_);
   ar.Field("tumbler_angular_velocity", omega_);
   ar.Field("skin", skin_);
+  ar.Field("steps_since_build", steps_since_build_);
   ar.Field("max_radius", r_max_);
   ar.Field("max_overlap_ratio", max_overlap_ratio_);
-  // The skin sets the lists' reach (the rough wall's grid is built for it): only the scene's.
-  if (ar.loading() && (skin_ != skin || r_max_ != r_max))
+  // The skin sets the lists' reach (the rough wall's grid is built for the widest): the scene's,
+  // or with an adaptive skin one that SkinPolicy can choose.
+  const bool skin_ok = config_.adaptive_skin
+                           ? skin_ >= SkinPolicy::kMinFraction * d_max * (1.0 - 1e-9) &&
+                                 skin_ <= SkinPolicy::kMaxFraction * d_max * (1.0 + 1e-9)
+                           : skin_ == skin;
+  if (ar.loading() && (!skin_ok || r_max_ != r_max || steps_since_build_ < 0))
     ar.Fail("world: skin or largest radius differs from this job's scene");
   {
     ArchiveGroup g(ar, "particles");
@@ -70,7 +78,8 @@ void World::Visit(Archive& ar) {
     ArchiveGroup g(ar, "neighbor_list");
     list_.Visit(ar, n);
   }
-  if (ar.loading() && list_.skin() != skin) ar.Fail("neighbor_list: skin differs from the world's");
+  if (ar.loading() && list_.skin() != skin_)
+    ar.Fail("neighbor_list: skin differs from the world's");
   if (smooth_) {
     ArchiveGroup g(ar, "smooth_wall");
     smooth_->Visit(ar, n);
@@ -78,7 +87,7 @@ void World::Visit(Archive& ar) {
   if (rough_) {
     ArchiveGroup g(ar, "rough_wall_contacts");
     rough_->Visit(ar, n);
-    if (ar.loading() && rough_->skin() != skin)
+    if (ar.loading() && rough_->skin() != skin_)
       ar.Fail("rough_wall_contacts: skin differs from the world's");
   }
   for (size_t k = 0; k < planes_.size(); ++k) {

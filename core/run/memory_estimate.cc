@@ -15,6 +15,7 @@
 #include "core/analysis/mean_fields.h"
 #include "core/engine/neighbor_list.h"
 #include "core/engine/particles.h"
+#include "core/engine/skin_policy.h"
 #include "core/engine/walls.h"
 #include "core/run/run_simulation.h"
 #include "core/run/sampling.h"
@@ -31,11 +32,6 @@ constexpr int64_t kElem = sizeof(typename std::remove_cvref_t<Vector>::value_typ
 constexpr int64_t kVec3 = sizeof(Vec3);
 constexpr int64_t kU32 = sizeof(uint32_t);
 
-// Listed pairs (the half list, j > i) per bed particle against the skin as a fraction of the
-// largest diameter, fitted to the dense beds of bench/RESULTS.md ("Scaling"): 4.1 to 4.6 at 0.2,
-// 5.8 at 0.35, 7.2 at 0.5. A falling or flowing bed lists fewer.
-constexpr double kPairsAtZeroSkin = 2.9;
-constexpr double kPairsPerSkinFraction = 8.7;
 // Particles per d^2 of wetted wall within a skin of contact (the wall candidates) and within 1.5
 // radii (the near-wall captures): the first layer (a hexagonal monolayer has 1.15 per d^2);
 // measured 0.87 to 0.98 on settled 4 and 2 mm beds and a falling 1 mm bed.
@@ -139,7 +135,10 @@ JobMemoryEstimate EstimateJobMemory(const SimConfig& c, int64_t bed_particles,
   const int64_t w = std::max<int64_t>(0, wall_particles);
   const double r = c.tumbler_radius;
   const double d_max = (1.0 + c.polydispersity) * c.d;
-  const double skin = kSkinFraction * d_max;                        // BuildScene
+  // The list chooses its skin as it goes (core/engine/skin_policy.h): the widest for what grows
+  // with it, the narrowest for the cells of its grid.
+  const double skin = SkinPolicy::kMaxFraction * d_max;
+  const double narrowest_skin = SkinPolicy::kMinFraction * d_max;
   const bool friction = c.friction > 0.0 || c.wall_friction > 0.0;  // World keeps histories
   const bool rough = c.roughness > 0.0 && w > 0;
   const int threads = JobThreads(c, n);
@@ -164,10 +163,12 @@ JobMemoryEstimate EstimateJobMemory(const SimConfig& c, int64_t bed_particles,
   // NeighborList: start_, reach_, work_ (N + 1), x_ref_ (N); per listed pair j_, and with
   // friction zeta_ and touching_; its CellGrid over the bed's box (at most the tumbler's, at most
   // 1024 cells a side) of edge 2 r_max + skin.
-  const double pairs = (kPairsAtZeroSkin + kPairsPerSkinFraction * kSkinFraction) * n;
+  const double pairs =
+      (SkinPolicy::kPairsAtZeroSkin + SkinPolicy::kPairsPerSkin * SkinPolicy::kMaxFraction) * n;
   e.listed_pairs = pairs;
   const int64_t p = std::llround(pairs);
-  const int64_t side = std::min<int64_t>(1024, static_cast<int64_t>(2.0 * r / (d_max + skin)) + 1);
+  const int64_t side =
+      std::min<int64_t>(1024, static_cast<int64_t>(2.0 * r / (d_max + narrowest_skin)) + 1);
   const int64_t list_cells = Cube(side);
   const int64_t grid_bytes =
       (list_cells + 1) * kElem<decltype(CellGrid::cell_start)> +

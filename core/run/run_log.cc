@@ -8,7 +8,8 @@ void LogJobStart(const SimConfig& config, const Scene& scene) {
   const World& world = *scene.world;
   spdlog::info(
       "dem job: N={} wall_particles={} d={} R={} fill={} rpm={} | kn_nominal={:.6g} N/m "
-      "gamma_n={:.6g} 1/s dt={:.6g} s (tc/{}) ks/kn={:.4f} skin={:.3g} m threads={}",
+      "gamma_n={:.6g} 1/s dt={:.6g} s (tc/{}) ks/kn={:.4f} skin={:.3g} m (first list; then from "
+      "the step) threads={}",
       scene.bed_particles, world.wall_particle_count(), config.d, config.tumbler_radius,
       config.fill, config.rpm, NominalStiffness(scene.species, config.d),
       DampingRate(scene.species), config.dt(), config.dt_fraction,
@@ -31,12 +32,13 @@ void LogProbe(const SimConfig& config, const ProbedCollision& probe) {
       probe.duration_s / config.collision_time);
 }
 
-void LogJobEnd(const RunOutput& out, int64_t list_builds) {
+void LogJobEnd(const RunOutput& out) {
   spdlog::info(
       "dem job: done, {} steps, {:.3g} s wall, {:.3g} particle-steps/s (sampling), "
-      "max overlap ratio {:.3g}, {} list builds",
+      "max overlap ratio {:.3g}, {} list builds (every {:.1f} steps; skin {:.3g} m at the end)",
       out.steps, out.wall_time_s, out.particle_steps_per_second, out.max_overlap_ratio,
-      list_builds);
+      out.list_builds, out.list_builds > 0 ? static_cast<double>(out.steps) / out.list_builds : 0.0,
+      out.final_skin_m);
   const Observables& ob = out.observables;
   spdlog::info(
       "dem job: angle of repose {:.3g} deg, surface speed {:.3g} m/s, flowing layer "

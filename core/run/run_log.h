@@ -14,6 +14,6 @@ namespace dem {
 
 void LogJobStart(const SimConfig& config, const Scene& scene);
 void LogProbe(const SimConfig& config, const ProbedCollision& probe);
-void LogJobEnd(const RunOutput& out, int64_t list_builds);
+void LogJobEnd(const RunOutput& out);
 
 }  // namespace dem

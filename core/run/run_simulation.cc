@@ -305,6 +305,8 @@ RunOutput JobRun::Finish() {
   out.numerical_collision_time_s = probe_.duration_s;
   out.kinetic_energy_j = analyzers_->MeanKineticEnergy(world_.KineticEnergy());
   out.settle_time_s = settle_time_;
+  out.list_builds = world_.list_builds();
+  out.final_skin_m = world_.skin();
   out.threads = world_.threads();
   out.dt = config_.dt();
   out.kn_nominal = NominalStiffness(scene_.species, config_.d);
@@ -312,7 +314,7 @@ RunOutput JobRun::Finish() {
   if (config_.outputs.final_particles) CopyFinalParticles(world_.particles(), &out);
   CopyWallLayer(scene_, world_, &out);
   analyzers_->Collect(world_, &out);
-  LogJobEnd(out, world_.list_builds());
+  LogJobEnd(out);
   return out;
 }
 

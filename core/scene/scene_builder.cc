@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/engine/rough_wall.h"
+#include "core/engine/skin_policy.h"
 #include "core/scene/bed_placement.h"
 #include "core/scene/rough_wall_generator.h"
 #include "core/scene/wall_holes.h"
@@ -52,6 +53,7 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
   wc.dt = config.dt();
   wc.gravity = Vec3(0.0, 0.0, -kGravity);
   wc.skin = scene.skin;
+  wc.adaptive_skin = true;
   wc.threads = threads;
   scene.world = std::make_unique<World>(wc);
   World& world = *scene.world;
@@ -69,8 +71,10 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
       return InvalidArgument(std::string("roughness: ") + e.what());
     }
     if (stopped()) return cancelled;
-    auto wall = std::make_shared<RoughWall>(std::move(centres), dw,
-                                            0.5 * scene.d_max + 0.5 * dw + scene.skin);
+    // The grid's cell fits the widest skin the list may choose.
+    auto wall = std::make_shared<RoughWall>(
+        std::move(centres), dw,
+        0.5 * scene.d_max + 0.5 * dw + SkinPolicy::kMaxFraction * scene.d_max);
     scene.wall_hole = LargestWallHole(*wall, config.tumbler_radius + 0.5 * dw);
     if (stopped()) return cancelled;
     scene.backing_shell_radius = SetRoughWallAndShell(world, wall, config.tumbler_radius);

@@ -16,7 +16,8 @@
 
 namespace dem {
 
-// Verlet skin as a fraction of the largest diameter.
+// The first list build's Verlet skin as a fraction of the largest diameter; later builds choose
+// theirs from the step (core/engine/skin_policy.h).
 constexpr double kSkinFraction = 0.2;
 
 struct Scene {
@@ -24,7 +25,7 @@ struct Scene {
   Species species;
   int64_t bed_particles = 0;
   double d_max = 0.0;          // largest diameter of the size distribution, m
-  double skin = 0.0;           // Verlet skin, m
+  double skin = 0.0;           // Verlet skin of the first list build, m
   double region_height = 0.0;  // height of the placement region, m (settling waits its free fall)
   // Rough walls only: the smooth shell behind the wall spheres (R + d_w), and the widest hole of
   // their layer (core/scene/wall_holes.h).

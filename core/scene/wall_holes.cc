@@ -1,42 +1,46 @@
 #include "core/scene/wall_holes.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
+
+#include "core/engine/neighbor_list.h"
 
 namespace dem {
 namespace {
 
 using Vec3 = Eigen::Vector3d;
 
-// The wall centres sorted by cell of edge `cell` (a cell key per centre), for neighbour queries
-// of up to one cell: the RoughWall's own grid is sized for contacts, and at d_w << d one of its
-// cells holds hundreds of centres.
+// The wall centres binned in cells of edge `cell` (the neighbour list's CellGrid), for neighbour
+// queries of up to one cell: the RoughWall's own grid is sized for contacts, and at d_w << d one
+// of its cells holds hundreds of centres.
 class CentreCells {
  public:
-  CentreCells(const std::vector<Vec3>& centres, double cell) : centres_(centres), cell_(cell) {
-    keyed_.reserve(centres.size());
-    for (size_t k = 0; k < centres.size(); ++k)
-      keyed_.push_back({Key(Cell(centres[k])), static_cast<uint32_t>(k)});
-    std::sort(keyed_.begin(), keyed_.end());
+  CentreCells(const std::vector<Vec3>& centres, double cell) : centres_(centres) {
+    grid_.Bin(centres, cell);
   }
 
   // f(k, squared distance) for every centre within `radius` (at most one cell) of p.
   template <class F>
   void ForEachWithin(const Vec3& p, double radius, F&& f) const {
     const double r2 = radius * radius;
-    const std::array<int64_t, 3> c = Cell(p);
-    for (int64_t dz = -1; dz <= 1; ++dz) {
-      for (int64_t dy = -1; dy <= 1; ++dy) {
-        for (int64_t dx = -1; dx <= 1; ++dx) {
-          const uint64_t key = Key({c[0] + dx, c[1] + dy, c[2] + dz});
-          auto it = std::lower_bound(keyed_.begin(), keyed_.end(), std::make_pair(key, 0u));
-          for (; it != keyed_.end() && it->first == key; ++it) {
-            const double q2 = (centres_[it->second] - p).squaredNorm();
-            if (q2 <= r2) f(it->second, q2);
+    int lo[3], hi[3];
+    const int n[3] = {grid_.nx(), grid_.ny(), grid_.nz()};
+    for (int a = 0; a < 3; ++a) {
+      const int c = grid_.CellCoord(p[a], a);
+      lo[a] = std::max(c - 1, 0);
+      hi[a] = std::min(c + 1, n[a] - 1);
+    }
+    for (int iz = lo[2]; iz <= hi[2]; ++iz) {
+      for (int iy = lo[1]; iy <= hi[1]; ++iy) {
+        for (int ix = lo[0]; ix <= hi[0]; ++ix) {
+          const size_t cell = grid_.CellIndex(ix, iy, iz);
+          for (uint32_t s = grid_.cell_start[cell]; s < grid_.cell_start[cell + 1]; ++s) {
+            const uint32_t k = grid_.order[s];
+            const double q2 = (centres_[k] - p).squaredNorm();
+            if (q2 <= r2) f(k, q2);
           }
         }
       }
@@ -44,21 +48,8 @@ class CentreCells {
   }
 
  private:
-  std::array<int64_t, 3> Cell(const Vec3& p) const {
-    return {static_cast<int64_t>(std::floor(p[0] / cell_)),
-            static_cast<int64_t>(std::floor(p[1] / cell_)),
-            static_cast<int64_t>(std::floor(p[2] / cell_))};
-  }
-  // 21 bits per axis, offset: the wall spans a few hundred cells at most.
-  static uint64_t Key(const std::array<int64_t, 3>& c) {
-    constexpr int64_t kOffset = int64_t{1} << 20;
-    return (static_cast<uint64_t>(c[2] + kOffset) << 42) |
-           (static_cast<uint64_t>(c[1] + kOffset) << 21) | static_cast<uint64_t>(c[0] + kOffset);
-  }
-
   const std::vector<Vec3>& centres_;
-  double cell_;
-  std::vector<std::pair<uint64_t, uint32_t>> keyed_;
+  CellGrid grid_;
 };
 
 // Distance from p to its nearest wall centre: from `cells` when one is within its cell, else by

@@ -62,6 +62,7 @@ bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
 void ExpectSameResult(const RunOutput& a, const RunOutput& b, const std::string& where) {
   SCOPED_TRACE(where);
   EXPECT_EQ(a.steps, b.steps);
+  EXPECT_EQ(a.list_builds, b.list_builds);
   EXPECT_TRUE(SameBits(a.position, b.position));
   EXPECT_TRUE(SameBits(a.velocity, b.velocity));
   EXPECT_TRUE(SameBits(a.angular_velocity, b.angular_velocity));
@@ -81,6 +82,7 @@ void ExpectSameResult(const RunOutput& a, const RunOutput& b, const std::string&
         {a.max_kinetic_energy_j, b.max_kinetic_energy_j},
         {a.max_centre_radius_m, b.max_centre_radius_m},
         {a.settle_time_s, b.settle_time_s},
+        {a.final_skin_m, b.final_skin_m},
         {a.observables.angle_of_repose_deg(), b.observables.angle_of_repose_deg()},
         {a.observables.surface_speed_m_s(), b.observables.surface_speed_m_s()},
         {a.observables.recirculation_time_s(), b.observables.recirculation_time_s()},

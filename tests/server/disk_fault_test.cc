@@ -16,10 +16,12 @@ namespace {
 
 using std::chrono::seconds;
 
-// About 480 particles, one revolution: a result of about 150 kB, checkpoints of about 400 kB.
+// About 480 particles, one revolution: a result of about 130 kB, checkpoints of about 400 kB.
+// No trajectories: their length follows this tiny bed's chaotic flow (a trajectory near a
+// stagnation point ran to 22,095 points, a 1.5 MB result), and the limits below need a size.
 constexpr const char* kSubmit =
     "submit --fill 0.15 --roughness 0 --rpm 60 --d 8mm --fidelity fast --settle-time 0.15s "
-    "--warmup-revolutions 0.1 --sample-revolutions 1 --threads 1";
+    "--warmup-revolutions 0.1 --sample-revolutions 1 --threads 1 --no-trajectories";
 
 std::string WaitEnded(const DemdProcess& demd, const std::string& id) {
   std::string json;

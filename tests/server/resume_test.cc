@@ -44,14 +44,17 @@ void ExpectSameResult(const std::string& reference, const std::string& result) {
   hid_t b = H5Fopen(result.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   for (const char* name :
        {"simulated_time_s", "max_overlap_ratio", "kinetic_energy_J", "max_kinetic_energy_J",
-        "max_centre_radius_m", "settle_time_s", "angle_of_repose_deg", "surface_speed_m_s",
-        "recirculation_time_s", "recirculation_time_se_s", "recirculation_time_complete_trips_s"}) {
+        "max_centre_radius_m", "settle_time_s", "final_skin_m", "angle_of_repose_deg",
+        "surface_speed_m_s", "recirculation_time_s", "recirculation_time_se_s",
+        "recirculation_time_complete_trips_s"}) {
     const double x = testing::ReadDoubleAttr(a, "summary", name);
     const double y = testing::ReadDoubleAttr(b, "summary", name);
     EXPECT_TRUE(std::memcmp(&x, &y, sizeof x) == 0) << name << ": " << x << " vs " << y;
   }
   EXPECT_EQ(testing::ReadIntAttr(a, "summary", "steps"),
             testing::ReadIntAttr(b, "summary", "steps"));
+  EXPECT_EQ(testing::ReadIntAttr(a, "summary", "list_builds"),
+            testing::ReadIntAttr(b, "summary", "list_builds"));
   H5Fclose(a);
   H5Fclose(b);
 }
