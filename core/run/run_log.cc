@@ -15,7 +15,7 @@ void LogJobStart(const SimConfig& config, const Scene& scene) {
       DampingRate(scene.species), config.dt(), config.dt_fraction,
       scene.species.tangential_stiffness_ratio, scene.skin, world.threads());
   if (world.rough_wall() == nullptr) return;
-  const double smallest = (1.0 - config.polydispersity) * config.d;
+  const double smallest = scene.d_min;
   spdlog::info(
       "dem job: rough wall d_w={} backed by a shell at {:.6g} m; its widest hole lets through "
       "{:.3g} m against the smallest bed particle {:.3g} m ({})",

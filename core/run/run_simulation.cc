@@ -96,10 +96,7 @@ void CopyFinalParticles(const Particles& p, RunOutput* out) {
 // smallest bed particle; how many bed particles ended behind the layer's mid-surface.
 void CopyWallLayer(const Scene& scene, const World& world, RunOutput* out) {
   const Particles& p = world.particles();
-  double smallest = 0.0;
-  for (size_t k = 0; k < p.size(); ++k)
-    smallest = k == 0 ? 2.0 * p.radius[k] : std::min(smallest, 2.0 * p.radius[k]);
-  out->bed_smallest_diameter_m = smallest;
+  out->bed_smallest_diameter_m = scene.d_min;
   const RoughWall* wall = world.rough_wall();
   if (wall == nullptr) return;
   out->wall_position.reserve(3 * wall->size());

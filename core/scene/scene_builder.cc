@@ -1,5 +1,6 @@
 #include "core/scene/scene_builder.h"
 
+#include <algorithm>
 #include <exception>
 #include <string>
 #include <utility>
@@ -46,6 +47,9 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
   scene.region_height = placement->region_height;
   scene.species = SpeciesOf(config);
   scene.d_max = (1.0 + config.polydispersity) * config.d;
+  scene.d_min = placement->diameter.empty()
+                    ? 0.0
+                    : *std::min_element(placement->diameter.begin(), placement->diameter.end());
   scene.skin = kSkinFraction * scene.d_max;
 
   WorldConfig wc;

@@ -25,6 +25,7 @@ struct Scene {
   Species species;
   int64_t bed_particles = 0;
   double d_max = 0.0;          // largest diameter of the size distribution, m
+  double d_min = 0.0;          // smallest diameter placed, m (the one a wall hole would pass)
   double skin = 0.0;           // Verlet skin of the first list build, m
   double region_height = 0.0;  // height of the placement region, m (settling waits its free fall)
   // Rough walls only: the smooth shell behind the wall spheres (R + d_w), and the widest hole of

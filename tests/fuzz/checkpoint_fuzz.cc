@@ -60,6 +60,7 @@ Scene Copy(const Scene& s) {
   c.species = s.species;
   c.bed_particles = s.bed_particles;
   c.d_max = s.d_max;
+  c.d_min = s.d_min;
   c.skin = s.skin;
   c.region_height = s.region_height;
   return c;
