@@ -17,19 +17,10 @@
 #include "core/engine/world.h"
 #include "core/run/stability_guard.h"
 #include "core/scene/bed_placement.h"
+#include "tests/core/brute_force.h"
 
 namespace dem {
 namespace {
-
-std::set<std::pair<uint32_t, uint32_t>> BruteForce(const Particles& p) {
-  std::set<std::pair<uint32_t, uint32_t>> out;
-  for (uint32_t i = 0; i < p.size(); ++i)
-    for (uint32_t j = i + 1; j < p.size(); ++j) {
-      const double rs = p.radius[i] + p.radius[j];
-      if ((p.x[i] - p.x[j]).squaredNorm() < rs * rs) out.emplace(i, j);
-    }
-  return out;
-}
 
 TEST(NeighborListTest, BuildMatchesBruteForceOnRandomConfigurations) {
   std::mt19937_64 rng(3);

@@ -2,7 +2,9 @@
 // displacement per step and stays within its bounds; a World measures that displacement at each
 // build and takes the chosen skin; and its lists stay exact while the skin changes.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <random>
 #include <set>
 #include <utility>
@@ -14,6 +16,7 @@
 #include "core/engine/world.h"
 #include "core/scene/bed_placement.h"
 #include "core/scene/rough_wall_generator.h"
+#include "tests/core/brute_force.h"
 
 namespace dem {
 namespace {
@@ -76,41 +79,48 @@ TEST(SkinPolicyTest, WorldTakesTheSkinOfItsMeasuredStep) {
   EXPECT_LT(SkinPolicy::Choose(0.05 * c.dt, kD), SkinPolicy::Choose(3.0 * c.dt, kD));
 }
 
-std::set<std::pair<uint32_t, uint32_t>> BruteForce(const Particles& p) {
-  std::set<std::pair<uint32_t, uint32_t>> out;
-  for (uint32_t i = 0; i < p.size(); ++i)
-    for (uint32_t j = i + 1; j < p.size(); ++j) {
-      const double rs = p.radius[i] + p.radius[j];
-      if ((p.x[i] - p.x[j]).squaredNorm() < rs * rs) out.emplace(i, j);
-    }
-  return out;
+// The coarse step of the tests below (tc/10 at a soft tc), with the adaptive skin.
+WorldConfig CoarseAdaptive() {
+  WorldConfig c;
+  c.dt = 2e-5;
+  c.species.collision_time = 2e-4;
+  c.skin = 0.2 * kD;
+  c.adaptive_skin = true;
+  return c;
+}
+
+// `count` particles at random inside radius R - margin, velocities uniform in +-speed/2, diameters
+// kD (1 +- spread).
+void AddRandomParticles(World& w, double R, double margin, int count, double speed, double spread,
+                        uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const auto u = [&] { return Uniform01(rng) - 0.5; };
+  for (int added = 0; added < count;) {
+    const Vec3 x = 2.0 * R * Vec3(u(), u(), u());
+    if (x.norm() > R - margin) continue;
+    w.AddParticle(x, speed * Vec3(u(), u(), u()), kD * (1.0 + 2.0 * spread * u()));
+    ++added;
+  }
+}
+
+// A rough wall of d_w spheres for a tumbler of radius R, its grid fitted to the widest skin.
+std::shared_ptr<RoughWall> SmallRoughWall(double R, double dw) {
+  return std::make_shared<RoughWall>(GenerateRoughWallCentres(R + 0.5 * dw, dw, 7), dw,
+                                     0.5 * kD + 0.5 * dw + SkinPolicy::kMaxFraction * kD);
 }
 
 // A violent start in a turning sphere at a coarse step: the skin changes as the particles slow
 // down, and every list between finds exactly the touching pairs.
 TEST(SkinPolicyTest, ListsStayExactWhileTheSkinChanges) {
-  WorldConfig c;
-  c.gravity = Vec3(0, 0, -9.81);
-  c.dt = 2e-5;
-  c.species.collision_time = 2e-4;
+  WorldConfig c = CoarseAdaptive();
   c.species.restitution = 0.3;  // calms down within the run
   c.threads = 2;
   c.reorder_every = 3;
-  c.adaptive_skin = true;
   World w(c);
   const double R = 0.03;
   w.SetSmoothWall(R);
   w.SetTumblerAngularVelocity(20.0);
-  std::mt19937_64 rng(17);
-  int added = 0;
-  while (added < 1200) {
-    const Vec3 x(R * (2 * Uniform01(rng) - 1), R * (2 * Uniform01(rng) - 1),
-                 R * (2 * Uniform01(rng) - 1));
-    if (x.norm() > R - 0.002) continue;
-    w.AddParticle(x, 2.0 * Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5),
-                  kD * (0.9 + 0.2 * Uniform01(rng)));
-    ++added;
-  }
+  AddRandomParticles(w, R, 0.002, 1200, 2.0, 0.1, 17);
   std::set<double> skins;
   for (int s = 0; s < 3000; ++s) {
     w.Step();
@@ -141,45 +151,36 @@ std::set<std::pair<uint32_t, uint32_t>> WallBruteForce(const World& w, const Rou
   return truth;
 }
 
+// Checks the rough-wall contacts of the lists against WallBruteForce; returns how many there are.
+size_t ExpectWallContactsExact(const World& w, const RoughWall& wall, int step) {
+  const auto listed = w.TouchingRoughWallPairs();
+  const std::set<std::pair<uint32_t, uint32_t>> found(listed.begin(), listed.end());
+  const auto truth = WallBruteForce(w, wall);
+  EXPECT_EQ(found, truth) << "step " << step;
+  return truth.size();
+}
+
 // A bed tumbling fast in a rough sphere at a coarse step, the skin changing as it goes: the
 // contacts with the wall spheres found through the candidate lists are exactly those of a search
 // of the whole wall, at every check (the wall's test allows a candidate the whole skin in the
 // tumbler frame, where the wall spheres do not move).
 TEST(SkinPolicyTest, RoughWallContactsStayExactWhileTheSkinChanges) {
   const double R = 0.02, dw = 0.002;
-  auto wall = std::make_shared<RoughWall>(GenerateRoughWallCentres(R + 0.5 * dw, dw, 7), dw,
-                                          0.5 * kD + 0.5 * dw + SkinPolicy::kMaxFraction * kD);
-  WorldConfig c;
-  c.gravity = Vec3(0, 0, -9.81);
-  c.dt = 2e-5;
-  c.species.collision_time = 2e-4;
+  auto wall = SmallRoughWall(R, dw);
+  WorldConfig c = CoarseAdaptive();
   c.threads = 2;
-  c.skin = 0.2 * kD;
-  c.adaptive_skin = true;
   World w(c);
   w.SetRoughWall(wall, R);
   w.SetSmoothWall(R + dw);
   w.SetTumblerAngularVelocity(30.0);
-  std::mt19937_64 rng(23);
-  int added = 0;
-  while (added < 1500) {
-    const Vec3 x(R * (2 * Uniform01(rng) - 1), R * (2 * Uniform01(rng) - 1),
-                 R * (2 * Uniform01(rng) - 1));
-    if (x.norm() > R - 0.0012) continue;
-    w.AddParticle(x, Vec3(Uniform01(rng) - 0.5, Uniform01(rng) - 0.5, Uniform01(rng) - 0.5), kD);
-    ++added;
-  }
+  AddRandomParticles(w, R, 0.0012, 1500, 1.0, 0.0, 23);
   std::set<double> skins;
   size_t touching = 0;
   for (int s = 0; s < 4000; ++s) {
     w.Step();
     skins.insert(w.skin());
     if (s % 50 != 0) continue;
-    const auto listed = w.TouchingRoughWallPairs();
-    const std::set<std::pair<uint32_t, uint32_t>> found(listed.begin(), listed.end());
-    const auto truth = WallBruteForce(w, *wall);
-    EXPECT_EQ(found, truth) << "step " << s;
-    touching += truth.size();
+    touching += ExpectWallContactsExact(w, *wall, s);
   }
   std::printf(
       "%ld list builds in 4000 steps, %zu skins from %.3g to %.3g d, %zu wall contacts "
@@ -196,16 +197,11 @@ TEST(SkinPolicyTest, RoughWallContactsStayExactWhileTheSkinChanges) {
 // that sweeps into it must be found.
 TEST(SkinPolicyTest, AWallTurningUnderRestingParticlesIsFoundInTime) {
   const double R = 0.02, dw = 0.0005;  // small bumps: the particle rides on them
-  auto wall = std::make_shared<RoughWall>(GenerateRoughWallCentres(R + 0.5 * dw, dw, 7), dw,
-                                          0.5 * kD + 0.5 * dw + SkinPolicy::kMaxFraction * kD);
-  WorldConfig c;
-  c.dt = 2e-5;
-  c.species.collision_time = 2e-4;
+  auto wall = SmallRoughWall(R, dw);
+  WorldConfig c = CoarseAdaptive();
   c.species.friction = 0.0;
   c.species.wall_friction = 0.0;
   c.species.restitution = 0.1;  // stays down on the bumps
-  c.skin = 0.2 * kD;
-  c.adaptive_skin = true;
   World w(c);
   w.SetRoughWall(wall, R);
   w.SetSmoothWall(R + dw);
@@ -215,11 +211,7 @@ TEST(SkinPolicyTest, AWallTurningUnderRestingParticlesIsFoundInTime) {
   for (int s = 0; s < 6000; ++s) {
     w.Step();
     if (s % 5 != 0) continue;
-    const auto listed = w.TouchingRoughWallPairs();
-    const std::set<std::pair<uint32_t, uint32_t>> found(listed.begin(), listed.end());
-    const auto truth = WallBruteForce(w, *wall);
-    EXPECT_EQ(found, truth) << "step " << s;
-    touching += truth.size();
+    touching += ExpectWallContactsExact(w, *wall, s);
   }
   std::printf("%ld list builds in 6000 steps, skin %.3g d, %zu wall contacts checked\n",
               static_cast<long>(w.list_builds()), w.skin() / kD, touching);
