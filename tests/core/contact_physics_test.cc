@@ -230,6 +230,21 @@ StickOscillation StickOnPlane(double ks_over_kn) {
   return out;
 }
 
+// The checks of both stick-phase tests, for a contact set slipping at v0: the frequency within
+// 0.1% of sqrt(k_s / m_t) and 1e-6 of the leapfrog's, the amplitude within 1% of v0, and at
+// k_s = 2/7 k_n the frequency within 0.1% of sqrt(k_n / m_eff).
+testing::AssertionResult StickFrequencyHolds(const StickOscillation& o, double ratio, double v0) {
+  const double w0 = std::sqrt(StiffnessPerReducedMass(Species{}));
+  const bool ok = std::abs(o.omega / o.omega_analytic - 1.0) <= 1e-3 &&
+                  std::abs(o.omega / o.omega_leapfrog - 1.0) <= 1e-6 &&
+                  std::abs(o.amplitude / v0 - 1.0) <= 0.01 &&
+                  (ratio != 2.0 / 7.0 || std::abs(o.omega - w0) <= 1e-3 * w0);
+  return (ok ? testing::AssertionSuccess() : testing::AssertionFailure())
+         << "k_s/k_n = " << ratio << ": omega / analytic " << o.omega / o.omega_analytic
+         << ", / leapfrog " << o.omega / o.omega_leapfrog << ", amplitude / v0 " << o.amplitude / v0
+         << ", omega " << o.omega << " against sqrt(k_n / m_eff) " << w0;
+}
+
 // Within 0.1% of sqrt(k_s / m_t), far from the sqrt(2) of a doubled k_s: the step (omega dt =
 // 0.063 at tc/50) shifts the frequency by (omega dt)^2 / 24 = 1.6e-4, since the spring integrates
 // the half-step velocity (a leapfrog, whose frequency solves sin(w dt / 2) = omega dt / 2); against
@@ -240,14 +255,7 @@ StickOscillation StickOnPlane(double ks_over_kn) {
 // allows the scheme's (omega dt)^2 / 2 = 0.2%): a dashpot like the normal one would leave 5%.
 TEST(ContactPhysicsTest, StickPhaseFrequencyIsSqrtKsOverTangentialMass) {
   for (double ratio : {2.0 / 7.0, 0.5}) {
-    const StickOscillation o = StickOnPlane(ratio);
-    EXPECT_NEAR(o.omega / o.omega_analytic, 1.0, 1e-3) << "k_s/k_n = " << ratio;
-    EXPECT_NEAR(o.omega / o.omega_leapfrog, 1.0, 1e-6) << "k_s/k_n = " << ratio;
-    EXPECT_NEAR(o.amplitude / 1e-4, 1.0, 0.01) << "undamped: k_s/k_n = " << ratio;
-    if (ratio == 2.0 / 7.0) {
-      const double w0 = std::sqrt(StiffnessPerReducedMass(Species{}));
-      EXPECT_NEAR(o.omega, w0, 1e-3 * w0);
-    }
+    EXPECT_TRUE(StickFrequencyHolds(StickOnPlane(ratio), ratio, 1e-4));
   }
 }
 
@@ -316,14 +324,7 @@ StickOscillation StickBetweenSpheres(double ks_over_kn) {
 // omega (measured 4e-8). A torque on j computed with r_i as its arm gave 0.976.
 TEST(ContactPhysicsTest, StickPhaseFrequencyBetweenTwoSpheres) {
   for (double ratio : {2.0 / 7.0, 0.5}) {
-    const StickOscillation o = StickBetweenSpheres(ratio);
-    EXPECT_NEAR(o.omega / o.omega_analytic, 1.0, 1e-3) << "k_s/k_n = " << ratio;
-    EXPECT_NEAR(o.omega / o.omega_leapfrog, 1.0, 1e-6) << "k_s/k_n = " << ratio;
-    EXPECT_NEAR(o.amplitude / 1e-3, 1.0, 0.01) << "undamped: k_s/k_n = " << ratio;
-    if (ratio == 2.0 / 7.0) {
-      const double w0 = std::sqrt(StiffnessPerReducedMass(Species{}));
-      EXPECT_NEAR(o.omega, w0, 1e-3 * w0);
-    }
+    EXPECT_TRUE(StickFrequencyHolds(StickBetweenSpheres(ratio), ratio, 1e-3));
   }
 }
 
