@@ -21,6 +21,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   if(DEM_ISA STREQUAL "x86-64-v3")
     add_compile_options(-march=x86-64-v3)
     add_compile_definitions(DEM_ISA_X86_64_V3=1)
+    # The build also carries an AVX-512 version of the contact law, chosen at run time
+    # (core/engine/simd_level.h). Its 8-lane vectors pass through templates that are only ever
+    # inlined into code with that target, so GCC's note that such a call would change the ABI
+    # concerns calls that never happen.
+    add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>)
     set(DEM_ISA_LEVEL "x86-64-v3")
   endif()
 endif()

@@ -9,6 +9,7 @@
 
 #include "common/sha256.h"
 #include "common/version.h"
+#include "core/engine/simd_level.h"
 #include "server/hdf5_attributes.h"
 #include "server/spec_validation.h"
 
@@ -55,6 +56,7 @@ Provenance MakeProvenance(const std::string& job_id, const v1::JobSpec& spec,
   char host[256] = {};
   if (gethostname(host, sizeof host - 1) == 0) p.host = host;
   p.threads = config.threads;
+  p.simd_level = std::string(SimdLevelName(ResolveSimdLevel(SimdLevel::kAuto)));
   p.start_utc = UtcNow();
   return p;
 }
@@ -72,6 +74,7 @@ bool WriteProvenance(int64_t file, const Provenance& p, ProvenanceStrings string
   text(g, "engine_build", EngineBuildId());
   text(g, "host", p.host);
   WriteInt64Attribute(g, "threads", p.threads);
+  text(g, "simd_level", p.simd_level);
   text(g, "start_utc", p.start_utc);
   text(g, "end_utc", p.end_utc);
   text(g, "job_id", p.job_id);

@@ -19,6 +19,9 @@ struct Provenance {
   std::string fidelity;  // REFERENCE, BALANCED or FAST (the preset the numerics came from)
   std::string host;
   int64_t threads = 0;
+  // The pair loop's SIMD level, "avx2" or "avx512" (core/engine/simd_level.h): chosen per CPU at
+  // run time, the same bits at either, recorded so that a timing can be told apart.
+  std::string simd_level;
   int64_t resumes = 0;
   std::string start_utc, end_utc;  // ISO 8601, this run of the job (end empty in a checkpoint)
 };

@@ -26,6 +26,7 @@
 #include "core/engine/neighbor_list.h"
 #include "core/engine/particles.h"
 #include "core/engine/simd.h"
+#include "core/engine/simd_level.h"
 
 namespace dem {
 
@@ -66,8 +67,125 @@ struct LinearSpringDashpot {
   }
 };
 
+// The contacts of one block, as pass 2 of PairForceCompute::Compute reads them: contact k is list
+// entry entries[k] of row rows[k]; its results go to out[column * cap + k].
+struct BlockContacts {
+  const uint32_t* __restrict rows;
+  const uint32_t* __restrict entries;
+  const uint32_t* cols;
+  const double *xs, *vs, *ws, *rad, *mass, *zeta;  // ws and zeta: null without friction
+  uint32_t count;
+  size_t cap;
+  double* __restrict out;
+  // Result columns of `out` (structure of arrays, so that the SIMD law writes them with plain
+  // vector stores): force on i, the torque arm n x F_t, and the new tangential history.
+  enum Column { kFx, kFy, kFz, kQx, kQy, kQz, kZx, kZy, kZz, kColumns };
+};
+
+// Pass 2 on a block: the contact law on c.count contacts, P's lanes at a time. The inputs of each
+// lane's contact are gathered into `in` (relative position and velocity, the rotation term, radii,
+// masses, history); lanes past the block's last contact repeat it and their results are not
+// scattered. Each lane's arithmetic is the same whatever the width, so the results are too.
+// Returns the largest overlap / (r_i + r_j).
+template <class P, class Evaluator>
+[[gnu::always_inline]] inline double LawOnContacts(const Evaluator& eval, const BlockContacts& c) {
+  using C = BlockContacts;
+  constexpr bool kRot = Evaluator::kTangential;
+  constexpr int L = sizeof(P) / sizeof(double);
+  const size_t cap = c.cap;
+  double* __restrict out = c.out;
+  P ratio = simd::Splat<P>(0.0);
+  for (uint32_t k0 = 0; k0 < c.count; k0 += L) {
+    enum { kDx, kDy, kDz, kVx, kVy, kVz, kAx, kAy, kAz, kRi, kRj, kMi, kMj, kHx, kHy, kHz, kIn };
+    alignas(64) double in[kIn][L];
+    for (int l = 0; l < L; ++l) {
+      const uint32_t k = std::min<uint32_t>(k0 + l, c.count - 1);
+      const size_t i = c.rows[k], s = c.entries[k], j = c.cols[s];
+      const double* xi = c.xs + 3 * i;
+      const double* xj = c.xs + 3 * j;
+      const double* vi = c.vs + 3 * i;
+      const double* vj = c.vs + 3 * j;
+      const double ri = c.rad[i], rj = c.rad[j];
+      in[kDx][l] = xi[0] - xj[0];
+      in[kDy][l] = xi[1] - xj[1];
+      in[kDz][l] = xi[2] - xj[2];
+      in[kVx][l] = vi[0] - vj[0];
+      in[kVy][l] = vi[1] - vj[1];
+      in[kVz][l] = vi[2] - vj[2];
+      in[kRi][l] = ri;
+      in[kRj][l] = rj;
+      in[kMi][l] = c.mass[i];
+      in[kMj][l] = c.mass[j];
+      if (kRot) {  // ri wi + rj wj, and the history
+        const double* wi = c.ws + 3 * i;
+        const double* wj = c.ws + 3 * j;
+        in[kAx][l] = ri * wi[0] + rj * wj[0];
+        in[kAy][l] = ri * wi[1] + rj * wj[1];
+        in[kAz][l] = ri * wi[2] + rj * wj[2];
+        in[kHx][l] = c.zeta[3 * s];
+        in[kHy][l] = c.zeta[3 * s + 1];
+        in[kHz][l] = c.zeta[3 * s + 2];
+      }
+    }
+    using simd::Load;
+    const P d0 = Load<P>(in[kDx]), d1 = Load<P>(in[kDy]), d2 = Load<P>(in[kDz]);
+    const P mi = Load<P>(in[kMi]), mj = Load<P>(in[kMj]);
+    const P dist = simd::Sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+    // One division for both 1 / dist and m_eff = mi mj / (mi + mj).
+    const P msum = mi + mj;
+    const P q = 1.0 / (dist * msum);
+    const P inv_dist = q * msum;
+    const P m_eff = mi * mj * dist * q;
+    const P nv[3] = {d0 * inv_dist, d1 * inv_dist, d2 * inv_dist};
+    const P rsum = Load<P>(in[kRi]) + Load<P>(in[kRj]);
+    const P delta = rsum - dist;
+    P v[3] = {Load<P>(in[kVx]), Load<P>(in[kVy]), Load<P>(in[kVz])};
+    P z[3] = {simd::Splat<P>(0.0), simd::Splat<P>(0.0), simd::Splat<P>(0.0)};
+    if (kRot) {  // v -= (ri wi + rj wj) x n
+      const P a0 = Load<P>(in[kAx]), a1 = Load<P>(in[kAy]), a2 = Load<P>(in[kAz]);
+      v[0] -= a1 * nv[2] - a2 * nv[1];
+      v[1] -= a2 * nv[0] - a0 * nv[2];
+      v[2] -= a0 * nv[1] - a1 * nv[0];
+      z[0] = Load<P>(in[kHx]);
+      z[1] = Load<P>(in[kHy]);
+      z[2] = Load<P>(in[kHz]);
+    }
+    P f[3], ft[3];
+    eval(nv, delta, m_eff, v, z, f, ft);
+    simd::Store(out + C::kFx * cap + k0, f[0]);
+    simd::Store(out + C::kFy * cap + k0, f[1]);
+    simd::Store(out + C::kFz * cap + k0, f[2]);
+    if (kRot) {  // -n x ft: times ri the torque on i, times rj that on j
+      simd::Store(out + C::kQx * cap + k0, ft[1] * nv[2] - ft[2] * nv[1]);
+      simd::Store(out + C::kQy * cap + k0, ft[2] * nv[0] - ft[0] * nv[2]);
+      simd::Store(out + C::kQz * cap + k0, ft[0] * nv[1] - ft[1] * nv[0]);
+      simd::Store(out + C::kZx * cap + k0, z[0]);
+      simd::Store(out + C::kZy * cap + k0, z[1]);
+      simd::Store(out + C::kZz * cap + k0, z[2]);
+    }
+    const P r = delta / rsum;
+    ratio = simd::Select(r > ratio, r, ratio);
+  }
+  return simd::MaxLane(ratio);
+}
+
+#if defined(DEM_HAVE_AVX512)
+// The 8-lane instance, compiled for AVX-512 whatever the build's level: `flatten` inlines the law
+// and its helpers into it, so all of its code carries the target, and it is called only where
+// Avx512Supported().
+template <class Evaluator>
+[[gnu::flatten]] DEM_TARGET_AVX512 double LawOnContactsWide(const Evaluator& eval,
+                                                            const BlockContacts& c) {
+  return LawOnContacts<simd::WidePack>(eval, c);
+}
+#endif
+
 class PairForceCompute {
  public:
+  // The width of pass 2 (ResolveSimdLevel decides what runs; kAvx2 until set).
+  void SetSimdLevel(SimdLevel level) { wide_ = ResolveSimdLevel(level) == SimdLevel::kAvx512; }
+  SimdLevel simd_level() const { return wide_ ? SimdLevel::kAvx512 : SimdLevel::kAvx2; }
+
   // Sets p.f and p.torque to the pair forces (the previous values are discarded) and returns the
   // largest overlap / (r_i + r_j) among touching pairs. Then, still inside the parallel region and
   // as soon as the pair forces of some of its rows are complete, each thread calls
@@ -88,10 +206,6 @@ class PairForceCompute {
   static constexpr size_t kBlockRows = 64;
 
  private:
-  // Results of one contact of a block, in separate arrays (structure of arrays) so that the SIMD
-  // law writes them with plain vector stores: force on i, the torque arm n x F_t, and the new
-  // tangential history.
-  enum Column { kFx, kFy, kFz, kQx, kQy, kQz, kZx, kZy, kZz, kColumns };
   // Touching pairs of one block: row i and list entry s of each.
   struct Contacts {
     std::vector<uint32_t> row, entry;
@@ -112,7 +226,7 @@ class PairForceCompute {
     void ReserveOut(size_t contacts) {
       if (contacts + 64 <= capacity) return;
       capacity = contacts + 64;
-      out.resize(kColumns * capacity);
+      out.resize(BlockContacts::kColumns * capacity);
     }
   };
   std::vector<Buffer> buffers_;
@@ -128,6 +242,7 @@ class PairForceCompute {
   };
   std::vector<Flag> done_;
   uint32_t epoch_ = 0;
+  bool wide_ = false;  // pass 2 on simd::WidePack (AVX-512)
 };
 
 // Each thread walks its rows in blocks of kBlockRows, three passes per block:
@@ -136,11 +251,12 @@ class PairForceCompute {
 //     always writing and advancing the end by 0 or 1, and it never reads the histories. A pair
 //     whose flag drops from 1 to 0 has just separated and its spring is cleared, so that its next
 //     contact starts afresh.
-//  2. the contact law on the block's contacts, simd::kLanes at a time (four with AVX2): each lane's
-//     inputs are gathered, then the law runs once on packs of doubles (core/engine/simd.h), with
-//     selects where a scalar law would branch, and writes the block's result columns. Contacts of
-//     different rows overlap here, where a loop per row would wait on each row's one or two chains
-//     of square roots and divisions and mispredict whether a contact slides.
+//  2. the contact law on the block's contacts (LawOnContacts), four at a time with AVX2 and eight
+//     with AVX-512 (core/engine/simd_level.h): each lane's inputs are gathered, then the law runs
+//     once on packs of doubles (core/engine/simd.h), with selects where a scalar law would branch,
+//     and writes the block's result columns. Contacts of different rows overlap here, where a loop
+//     per row would wait on each row's one or two chains of square roots and divisions and
+//     mispredict whether a contact slides.
 //  3. the scatter of the results into forces, torques and histories, in contact order (so in a
 //     fixed order for a given thread count), scalar because two contacts of a block may share a
 //     particle.
@@ -238,109 +354,25 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
       const uint32_t* __restrict rows = c.row.data();
       const uint32_t* __restrict entries = c.entry.data();
       buf.ReserveOut(nc);
-      // Pass 2, kLanes contacts at a time. The inputs of each lane's contact are gathered into `in`
-      // (relative position and velocity, the rotation term, radii, masses, history); lanes past the
-      // block's last contact repeat it and their results are not scattered.
-      using simd::Pack;
-      constexpr int L = simd::kLanes;
+      // Pass 2: the law, at the SIMD width chosen at construction (core/engine/simd_level.h).
       const size_t cap = buf.capacity;
       double* __restrict out = buf.out.data();
-      Pack ratio = simd::Splat<Pack>(0.0);
-      for (uint32_t k0 = 0; k0 < nc; k0 += L) {
-        enum {
-          kDx,
-          kDy,
-          kDz,
-          kVx,
-          kVy,
-          kVz,
-          kAx,
-          kAy,
-          kAz,
-          kRi,
-          kRj,
-          kMi,
-          kMj,
-          kHx,
-          kHy,
-          kHz,
-          kIn
-        };
-        alignas(64) double in[kIn][L];
-        for (int l = 0; l < L; ++l) {
-          const uint32_t k = std::min<uint32_t>(k0 + l, nc - 1);
-          const size_t i = rows[k], s = entries[k], j = cols[s];
-          const double* xi = xs + 3 * i;
-          const double* xj = xs + 3 * j;
-          const double* vi = vs + 3 * i;
-          const double* vj = vs + 3 * j;
-          const double ri = rad[i], rj = rad[j];
-          in[kDx][l] = xi[0] - xj[0];
-          in[kDy][l] = xi[1] - xj[1];
-          in[kDz][l] = xi[2] - xj[2];
-          in[kVx][l] = vi[0] - vj[0];
-          in[kVy][l] = vi[1] - vj[1];
-          in[kVz][l] = vi[2] - vj[2];
-          in[kRi][l] = ri;
-          in[kRj][l] = rj;
-          in[kMi][l] = mass[i];
-          in[kMj][l] = mass[j];
-          if (kRot) {  // ri wi + rj wj, and the history
-            const double* wi = ws + 3 * i;
-            const double* wj = ws + 3 * j;
-            in[kAx][l] = ri * wi[0] + rj * wj[0];
-            in[kAy][l] = ri * wi[1] + rj * wj[1];
-            in[kAz][l] = ri * wi[2] + rj * wj[2];
-            in[kHx][l] = zeta[3 * s];
-            in[kHy][l] = zeta[3 * s + 1];
-            in[kHz][l] = zeta[3 * s + 2];
-          }
-        }
-        const Pack d0 = simd::Load(in[kDx]), d1 = simd::Load(in[kDy]), d2 = simd::Load(in[kDz]);
-        const Pack mi = simd::Load(in[kMi]), mj = simd::Load(in[kMj]);
-        const Pack dist = simd::Sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-        // One division for both 1 / dist and m_eff = mi mj / (mi + mj).
-        const Pack msum = mi + mj;
-        const Pack q = 1.0 / (dist * msum);
-        const Pack inv_dist = q * msum;
-        const Pack m_eff = mi * mj * dist * q;
-        const Pack nv[3] = {d0 * inv_dist, d1 * inv_dist, d2 * inv_dist};
-        const Pack rsum = simd::Load(in[kRi]) + simd::Load(in[kRj]);
-        const Pack delta = rsum - dist;
-        Pack v[3] = {simd::Load(in[kVx]), simd::Load(in[kVy]), simd::Load(in[kVz])};
-        Pack z[3] = {simd::Splat<Pack>(0.0), simd::Splat<Pack>(0.0), simd::Splat<Pack>(0.0)};
-        if (kRot) {  // v -= (ri wi + rj wj) x n
-          const Pack a0 = simd::Load(in[kAx]), a1 = simd::Load(in[kAy]), a2 = simd::Load(in[kAz]);
-          v[0] -= a1 * nv[2] - a2 * nv[1];
-          v[1] -= a2 * nv[0] - a0 * nv[2];
-          v[2] -= a0 * nv[1] - a1 * nv[0];
-          z[0] = simd::Load(in[kHx]);
-          z[1] = simd::Load(in[kHy]);
-          z[2] = simd::Load(in[kHz]);
-        }
-        Pack f[3], ft[3];
-        eval(nv, delta, m_eff, v, z, f, ft);
-        simd::Store(out + kFx * cap + k0, f[0]);
-        simd::Store(out + kFy * cap + k0, f[1]);
-        simd::Store(out + kFz * cap + k0, f[2]);
-        if (kRot) {  // -n x ft: times ri the torque on i, times rj that on j
-          simd::Store(out + kQx * cap + k0, ft[1] * nv[2] - ft[2] * nv[1]);
-          simd::Store(out + kQy * cap + k0, ft[2] * nv[0] - ft[0] * nv[2]);
-          simd::Store(out + kQz * cap + k0, ft[0] * nv[1] - ft[1] * nv[0]);
-          simd::Store(out + kZx * cap + k0, z[0]);
-          simd::Store(out + kZy * cap + k0, z[1]);
-          simd::Store(out + kZz * cap + k0, z[2]);
-        }
-        const Pack r = delta / rsum;
-        ratio = simd::Select(r > ratio, r, ratio);
-      }
-      max_ratio = std::max(max_ratio, simd::MaxLane(ratio));
+      using C = BlockContacts;
+      const BlockContacts bc{rows, entries, cols, xs, vs, ws, rad, mass, zeta, nc, cap, out};
+#if defined(DEM_HAVE_AVX512)
+      const double ratio =
+          wide_ ? LawOnContactsWide(eval, bc) : LawOnContacts<simd::Pack>(eval, bc);
+#else
+      const double ratio = LawOnContacts<simd::Pack>(eval, bc);
+#endif
+      max_ratio = std::max(max_ratio, ratio);
       // Pass 3.
       for (uint32_t k = 0; k < nc; ++k) {
         const size_t i = rows[k];
         const size_t s = entries[k];
         const size_t j = cols[s];
-        const double f0 = out[kFx * cap + k], f1 = out[kFy * cap + k], f2 = out[kFz * cap + k];
+        const double f0 = out[C::kFx * cap + k], f1 = out[C::kFy * cap + k],
+                     f2 = out[C::kFz * cap + k];
         fs[3 * i] += f0;
         fs[3 * i + 1] += f1;
         fs[3 * i + 2] += f2;
@@ -351,7 +383,8 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
         fj[1] -= f1;
         fj[2] -= f2;
         if (kRot) {
-          const double q0 = out[kQx * cap + k], q1 = out[kQy * cap + k], q2 = out[kQz * cap + k];
+          const double q0 = out[C::kQx * cap + k], q1 = out[C::kQy * cap + k],
+                       q2 = out[C::kQz * cap + k];
           const double ri = rad[i], rj = rad[j];
           ts[3 * i] += ri * q0;
           ts[3 * i + 1] += ri * q1;
@@ -360,9 +393,9 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
           tj[0] += rj * q0;
           tj[1] += rj * q1;
           tj[2] += rj * q2;
-          zeta[3 * s] = out[kZx * cap + k];
-          zeta[3 * s + 1] = out[kZy * cap + k];
-          zeta[3 * s + 2] = out[kZz * cap + k];
+          zeta[3 * s] = out[C::kZx * cap + k];
+          zeta[3 * s + 1] = out[C::kZy * cap + k];
+          zeta[3 * s + 2] = out[C::kZz * cap + k];
         }
       }
     };

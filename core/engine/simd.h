@@ -5,6 +5,11 @@
 // Arithmetic between a Pack and a double broadcasts the double; a comparison gives a lane mask, and
 // Select picks per lane, which is how the law's two cases (sliding or sticking, a zero history)
 // stay free of branches.
+//
+// x86-64-v3 builds also carry WidePack, 8 lanes for AVX-512 (x86-64-v4), used only by code marked
+// DEM_TARGET_AVX512 and only when the CPU has it (core/engine/simd_level.h): one binary serves both
+// kinds of machine. Every function on a WidePack carries the same target, so that no AVX-512
+// instruction can end up in code that a v3 machine runs.
 #pragma once
 
 #include <cmath>
@@ -54,8 +59,9 @@ inline Pack Splat<Pack>(double x) {
   return Pack{} + x;
 }
 
-inline Pack Load(const double* p) {
-  Pack r;
+template <class P = Pack>
+inline P Load(const double* p) {
+  P r;
   __builtin_memcpy(&r, p, sizeof(r));
   return r;
 }
@@ -65,5 +71,41 @@ inline double MaxLane(Pack x) {
   for (int l = 1; l < kLanes; ++l) m = x[l] > m ? x[l] : m;
   return m;
 }
+
+// GCC only: the 8-lane law is a template shared with the 4-lane one, inlined into one function
+// with the AVX-512 target (LawOnContactsWide, core/engine/force_compute.h). Clang checks the
+// vector ABI of each call before inlining and rejects that; a clang build (the fuzz targets) runs
+// 4 lanes.
+#if defined(DEM_ISA_X86_64_V3) && defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define DEM_HAVE_AVX512 1
+// The x86-64-v4 feature set (GCC's and clang's names).
+#define DEM_TARGET_AVX512 __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw,avx512cd")))
+inline constexpr int kWideLanes = 8;
+using WidePack = double __attribute__((vector_size(kWideLanes * sizeof(double))));
+
+// The masked form with x as its pass-through: GCC 12 warns of the unmasked one's undefined source.
+DEM_TARGET_AVX512 inline WidePack Sqrt(WidePack x) { return _mm512_mask_sqrt_pd(x, 0xff, x); }
+DEM_TARGET_AVX512 inline WidePack Abs(WidePack x) { return x < 0.0 ? -x : x; }
+template <class Mask>
+DEM_TARGET_AVX512 inline WidePack Select(Mask m, WidePack a, WidePack b) {
+  return m ? a : b;
+}
+template <>
+DEM_TARGET_AVX512 inline WidePack Splat<WidePack>(double x) {
+  return WidePack{} + x;
+}
+template <>
+DEM_TARGET_AVX512 inline WidePack Load<WidePack>(const double* p) {
+  WidePack r;
+  __builtin_memcpy(&r, p, sizeof(r));
+  return r;
+}
+DEM_TARGET_AVX512 inline void Store(double* p, WidePack x) { __builtin_memcpy(p, &x, sizeof(x)); }
+DEM_TARGET_AVX512 inline double MaxLane(WidePack x) {
+  double m = x[0];
+  for (int l = 1; l < kWideLanes; ++l) m = x[l] > m ? x[l] : m;
+  return m;
+}
+#endif
 
 }  // namespace dem::simd

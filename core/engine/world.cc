@@ -17,6 +17,7 @@ World::World(const WorldConfig& config)
       list_(config.skin, friction_),
       integrator_(config.dt, config.gravity) {
   config_.threads = std::max(1, config_.threads);
+  pairs_.SetSimdLevel(config_.simd);
 }
 
 size_t World::AddParticle(const Vec3& x, const Vec3& v, double diameter, const Vec3& w) {

@@ -23,6 +23,7 @@
 #include "core/engine/particles.h"
 #include "core/engine/rough_wall.h"
 #include "core/engine/rough_wall_contacts.h"
+#include "core/engine/simd_level.h"
 #include "core/engine/species.h"
 #include "core/engine/walls.h"
 
@@ -37,6 +38,8 @@ struct WorldConfig {
   // since the last build (core/engine/skin_policy.h); `skin` is then the first build's.
   bool adaptive_skin = false;
   int threads = 1;
+  // SIMD width of the pair loop's law (core/engine/simd_level.h); the same bits at either.
+  SimdLevel simd = SimdLevel::kAuto;
   int reorder_every = 10;  // list builds between sorts of the arrays by cell; 0 = never
 };
 
@@ -89,6 +92,7 @@ class World {
   bool friction() const { return friction_; }
   double skin() const { return skin_; }  // the current list's
   int threads() const { return config_.threads; }
+  SimdLevel simd_level() const { return pairs_.simd_level(); }  // the level that runs
   const NeighborList& neighbor_list() const { return list_; }
   int64_t list_builds() const { return list_.builds(); }
   size_t wall_particle_count() const { return rough_ ? rough_->wall().size() : 0; }

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/engine/simd_level.h"
 #include "core/engine/world.h"
 #include "core/run/run_simulation.h"
 #include "core/scene/bed_placement.h"
@@ -28,10 +29,12 @@ std::vector<double> Flatten(const World& w) {
   return out;
 }
 
-std::vector<double> RunPile(int threads) {
+std::vector<double> RunPile(int threads, SimdLevel simd = SimdLevel::kAuto) {
   WorldConfig c;
   c.threads = threads;
+  c.simd = simd;
   World w(c);
+  EXPECT_EQ(w.simd_level(), ResolveSimdLevel(simd));
   const double R = 0.03;
   w.SetSmoothWall(R);
   w.SetTumblerAngularVelocity(3.0);
@@ -60,6 +63,21 @@ TEST(DeterminismTest, SameThreadsGiveBitIdenticalArrays) {
   for (size_t k = 0; k < one_a.size(); k += 9)
     worst = std::max(worst, std::abs(one_a[k] - two_a[k]));
   EXPECT_LT(worst, 1e-9);
+}
+
+// The 4- and 8-lane laws (core/engine/simd_level.h) do the same arithmetic per contact, and the
+// scatter does not depend on the width: one binary gives the same bits on v3 and v4 machines.
+TEST(DeterminismTest, SimdLevelsGiveBitIdenticalArrays) {
+  EXPECT_EQ(ResolveSimdLevel(SimdLevel::kAvx2), SimdLevel::kAvx2);
+  EXPECT_EQ(ResolveSimdLevel(SimdLevel::kAvx512),
+            Avx512Supported() ? SimdLevel::kAvx512 : SimdLevel::kAvx2);
+  EXPECT_EQ(ResolveSimdLevel(SimdLevel::kAuto), DefaultSimdLevel());
+  if (!Avx512Supported()) GTEST_SKIP() << "this CPU has no AVX-512: one level only";
+  for (int threads : {1, 2}) {
+    EXPECT_TRUE(
+        BitIdentical(RunPile(threads, SimdLevel::kAvx2), RunPile(threads, SimdLevel::kAvx512)))
+        << threads << " threads";
+  }
 }
 
 TEST(DeterminismTest, RunSimulationIsReproducible) {

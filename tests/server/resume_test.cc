@@ -17,6 +17,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "core/engine/simd_level.h"
 #include "server/checkpoint_file.h"
 #include "tests/server/demd_process.h"
 #include "tests/server/test_util.h"
@@ -105,6 +106,9 @@ class ResumeTest : public ::testing::Test {
     EXPECT_EQ(testing::ReadIntAttr(f, "provenance", "resumes"), expected_resumes);
     EXPECT_EQ(testing::ReadIntAttr(f, "provenance", "threads"), 1);
     EXPECT_FALSE(testing::ReadStringAttr(f, "provenance", "git_commit").empty());
+    // demd inherits this process's environment (DEM_SIMD) and CPU, so the same level.
+    EXPECT_EQ(testing::ReadStringAttr(f, "provenance", "simd_level"),
+              SimdLevelName(ResolveSimdLevel(SimdLevel::kAuto)));
     EXPECT_NE(testing::ReadStringAttr(f, "provenance", "spec_json").find("\"rpm\":60"),
               std::string::npos);
     H5Fclose(f);
