@@ -181,8 +181,8 @@ std::shared_ptr<dem::RoughWall> MakeWall(const Args& a, const dem::SimConfig& c,
       dem::GenerateRoughWallCentres(c.tumbler_radius + 0.5 * a.roughness, a.roughness,
                                     a.seed ^ 0x9E3779B97F4A7C15ull),
       a.roughness,
-      0.5 * 1.05 * a.d + 0.5 * a.roughness +
-          (a.adaptive_skin ? dem::SkinPolicy::kMaxFraction * 1.05 * a.d : skin));
+      a.adaptive_skin ? dem::SkinPolicy::WidestWallReach(1.05 * a.d, a.roughness)
+                      : 0.5 * 1.05 * a.d + 0.5 * a.roughness + skin);
 }
 
 // Fills `world` with the particles of `s` inside the tumbler of `a` (its wall, speed and angle).

@@ -48,6 +48,9 @@ std::string DescribeStatus(const grpc::Status& status, std::string_view server, 
 
 // Everything a command needs besides its own options.
 struct Context {
+  // The three that every command needs; the rest keep their defaults until set.
+  Context(dem::v1::DemService::StubInterface& s, std::ostream& o, std::ostream& e)
+      : stub(s), out(o), err(e) {}
   dem::v1::DemService::StubInterface& stub;
   std::ostream& out;
   std::ostream& err;

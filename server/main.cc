@@ -26,6 +26,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/version.h"
+#include "core/engine/simd_level.h"
 #include "server/auth.h"
 #include "server/available_cpus.h"
 #include "server/dem_service.h"
@@ -490,7 +491,8 @@ int main(int argc, char** argv) {
                   "set ") +
       kOmpWaitVariable + "=" + kOmpWaitValue +
       " (waiting OpenMP threads sleep instead of spinning, so that a shared core goes to "
-      "the thread waited for); either variable set is kept.");
+      "the thread waited for); either variable set is kept. DEM_SIMD=avx2 runs the 4-lane "
+      "contact law on a CPU with AVX-512 (the same results, for timing comparisons).");
 
   ServeFlags serve_flags;
   CLI::App* serve =
@@ -504,6 +506,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
   spdlog::info("{}", OmpWaitPolicyLine());
+  spdlog::info("contact law SIMD level: {} (AVX-512 {}; DEM_SIMD=avx2 caps it)",
+               dem::SimdLevelName(dem::ResolveSimdLevel(dem::SimdLevel::kAuto)),
+               dem::Avx512Supported() ? "available" : "not available on this CPU or build");
   auto interval =
       dem::ParseDurationSeconds(*serve ? serve_flags.checkpoint_interval : run_interval);
   if (!interval.ok()) {

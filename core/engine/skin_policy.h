@@ -44,6 +44,12 @@ struct SkinPolicy {
   // The skin, m, for the fastest particle's displacement per step u (m) and the largest diameter
   // d_max (m).
   static double Choose(double u, double d_max);
+  // The farthest a bed particle's centre can be from a wall sphere's centre and still be listed
+  // against it at any skin Choose may take: the two radii and the widest skin. The rough wall's
+  // candidate grid (RoughWall's reach) is sized by it.
+  static constexpr double WidestWallReach(double d_max, double d_wall) {
+    return 0.5 * d_max + 0.5 * d_wall + kMaxFraction * d_max;
+  }
 };
 
 }  // namespace dem

@@ -52,8 +52,7 @@ void World::AddPlaneWall(const Vec3& point, const Vec3& normal) {
 void World::Prepare() {
   const size_t n = p_.size();
   // An adapted skin is kept across a re-preparation (a changed wall angle, say).
-  if (!config_.adaptive_skin || skin_ <= 0.0)
-    skin_ = config_.skin > 0.0 ? config_.skin : 0.4 * r_max_;
+  if (!config_.adaptive_skin || skin_ <= 0.0) skin_ = DefaultSkin();
   list_.set_skin(skin_);
   if (smooth_) smooth_->zeta.resize(n, Vec3::Zero());
   for (PlaneWall& plane : planes_) plane.zeta.resize(n, Vec3::Zero());

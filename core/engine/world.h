@@ -130,6 +130,9 @@ class World {
   void Visit(Archive& ar);
 
  private:
+  // The fixed skin (WorldConfig::skin, or 0.2 x the largest diameter), and the first build's with
+  // adaptive_skin.
+  double DefaultSkin() const { return config_.skin > 0.0 ? config_.skin : 0.4 * r_max_; }
   void Prepare();
   // `max_d2`: the largest squared displacement since the last build, when a step asks for the
   // build (the adaptive skin's measurement); < 0 otherwise.

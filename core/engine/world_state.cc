@@ -47,7 +47,7 @@ void World::Visit(Archive& ar) {
     scene.inv_inertia = p_.inv_inertia;
   }
   const double r_max = r_max_;
-  const double skin = config_.skin > 0.0 ? config_.skin : 0.4 * r_max_;
+  const double skin = DefaultSkin();
   const double d_max = 2.0 * r_max_;
   ar.Field("time", time_);
   ar.Field("steps", steps_);

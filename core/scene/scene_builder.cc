@@ -76,9 +76,8 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
     }
     if (stopped()) return cancelled;
     // The grid's cell fits the widest skin the list may choose.
-    auto wall = std::make_shared<RoughWall>(
-        std::move(centres), dw,
-        0.5 * scene.d_max + 0.5 * dw + SkinPolicy::kMaxFraction * scene.d_max);
+    auto wall = std::make_shared<RoughWall>(std::move(centres), dw,
+                                            SkinPolicy::WidestWallReach(scene.d_max, dw));
     scene.wall_hole = LargestWallHole(*wall, config.tumbler_radius + 0.5 * dw);
     if (stopped()) return cancelled;
     scene.backing_shell_radius = SetRoughWallAndShell(world, wall, config.tumbler_radius);

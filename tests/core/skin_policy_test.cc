@@ -106,7 +106,7 @@ void AddRandomParticles(World& w, double R, double margin, int count, double spe
 // A rough wall of d_w spheres for a tumbler of radius R, its grid fitted to the widest skin.
 std::shared_ptr<RoughWall> SmallRoughWall(double R, double dw) {
   return std::make_shared<RoughWall>(GenerateRoughWallCentres(R + 0.5 * dw, dw, 7), dw,
-                                     0.5 * kD + 0.5 * dw + SkinPolicy::kMaxFraction * kD);
+                                     SkinPolicy::WidestWallReach(kD, dw));
 }
 
 // A violent start in a turning sphere at a coarse step: the skin changes as the particles slow

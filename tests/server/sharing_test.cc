@@ -20,6 +20,18 @@ const Caller kAlice{"alice", false};
 const Caller kBob{"bob", false};
 const Caller kRoot{"root", true};
 
+// Submit options: a new run whatever ran before, or an idempotency key.
+JobQueue::SubmitOptions NewRun() {
+  JobQueue::SubmitOptions o;
+  o.new_run = true;
+  return o;
+}
+JobQueue::SubmitOptions WithRequestId(const std::string& id) {
+  JobQueue::SubmitOptions o;
+  o.request_id = id;
+  return o;
+}
+
 std::unique_ptr<JobQueue> Open(const testing::TempDir& dir, JobQueueOptions o = {}) {
   o.data_dir = dir.path().string();
   auto q = JobQueue::Open(o);
@@ -38,8 +50,8 @@ TEST(SharingTest, QueuedJobsPerUserAreLimitedAndNameTheLimit) {
   o.quotas.max_queued_per_user = 2;
   auto q = Open(dir, o);  // not started: everything stays queued
   ASSERT_TRUE(q->Submit(testing::TinySpec(), kAlice, {}).ok());
-  ASSERT_TRUE(q->Submit(testing::TinySpec(), kAlice, {true, ""}).ok());
-  auto third = q->Submit(testing::TinySpec(), kAlice, {true, ""});
+  ASSERT_TRUE(q->Submit(testing::TinySpec(), kAlice, NewRun()).ok());
+  auto third = q->Submit(testing::TinySpec(), kAlice, NewRun());
   ASSERT_FALSE(third.ok());
   EXPECT_EQ(third.status().code(), StatusCode::kResourceExhausted);
   EXPECT_NE(third.status().message().find("--max-queued-per-user 2"), std::string::npos)
@@ -71,8 +83,8 @@ TEST(SharingTest, WorkPerJobAndPerDayAndMemoryAreBoundedAtSubmission) {
   o.quotas.max_user_particle_steps_per_day = 2.5 * static_cast<double>(steps);
   q = Open(d3, o);
   EXPECT_TRUE(q->Submit(testing::TinySpec(), kAlice, {}).ok());
-  EXPECT_TRUE(q->Submit(testing::TinySpec(), kAlice, {true, ""}).ok());
-  auto day = q->Submit(testing::TinySpec(), kAlice, {true, ""});
+  EXPECT_TRUE(q->Submit(testing::TinySpec(), kAlice, NewRun()).ok());
+  auto day = q->Submit(testing::TinySpec(), kAlice, NewRun());
   ASSERT_FALSE(day.ok());
   EXPECT_NE(day.status().message().find("--max-user-particle-steps-per-day"), std::string::npos);
   EXPECT_TRUE(q->Submit(testing::TinySpec(), kBob, {}).ok());
@@ -110,7 +122,7 @@ TEST(SharingTest, RunningJobsPerUserLetOtherUsersThrough) {
   o.quotas.max_running_per_user = 1;
   auto q = Open(dir, o);
   auto a1 = q->Submit(testing::TinySpec(0.3), kAlice, {});
-  auto a2 = q->Submit(testing::TinySpec(0.3), kAlice, {true, ""});
+  auto a2 = q->Submit(testing::TinySpec(0.3), kAlice, NewRun());
   auto b1 = q->Submit(testing::TinySpec(0.3), kBob, {});
   ASSERT_TRUE(a1.ok() && a2.ok() && b1.ok());
   q->Start();
@@ -128,9 +140,9 @@ TEST(SharingTest, RunningJobsPerUserLetOtherUsersThrough) {
 TEST(SharingTest, ARetriedSubmissionReturnsTheSameJob) {
   testing::TempDir dir;
   auto q = Open(dir);
-  auto a = q->Submit(testing::TinySpec(), kAlice, {false, "req-1"});
-  auto again = q->Submit(testing::TinySpec(), kAlice, {false, "req-1"});
-  auto other = q->Submit(testing::TinySpec(), kBob, {false, "req-1"});
+  auto a = q->Submit(testing::TinySpec(), kAlice, WithRequestId("req-1"));
+  auto again = q->Submit(testing::TinySpec(), kAlice, WithRequestId("req-1"));
+  auto other = q->Submit(testing::TinySpec(), kBob, WithRequestId("req-1"));
   ASSERT_TRUE(a.ok() && again.ok() && other.ok());
   EXPECT_EQ(a->id(), again->id());
   EXPECT_NE(a->id(), other->id()) << "request ids are per user";
@@ -138,10 +150,10 @@ TEST(SharingTest, ARetriedSubmissionReturnsTheSameJob) {
   // Also after a restart (the request id is stored with the job).
   q.reset();
   q = Open(dir);
-  auto after = q->Submit(testing::TinySpec(), kAlice, {false, "req-1"});
+  auto after = q->Submit(testing::TinySpec(), kAlice, WithRequestId("req-1"));
   ASSERT_TRUE(after.ok());
   EXPECT_EQ(after->id(), a->id());
-  EXPECT_FALSE(q->Submit(testing::TinySpec(), kAlice, {false, "bad id\n"}).ok());
+  EXPECT_FALSE(q->Submit(testing::TinySpec(), kAlice, WithRequestId("bad id\n")).ok());
 }
 
 TEST(SharingTest, DeleteRemovesRecordResultAndIsOwnerOnly) {
@@ -152,7 +164,9 @@ TEST(SharingTest, DeleteRemovesRecordResultAndIsOwnerOnly) {
   ASSERT_TRUE(job.ok());
   const std::string id = job->id();
   auto running = q->Delete(id, kAlice);
-  if (!running.ok()) EXPECT_EQ(running.status().code(), StatusCode::kFailedPrecondition);
+  if (!running.ok()) {
+    EXPECT_EQ(running.status().code(), StatusCode::kFailedPrecondition);
+  }
   ASSERT_TRUE(
       testing::WaitFor([&] { return StateOf(*q, id) == v1::JOB_STATE_SUCCEEDED; }, seconds(60)));
   const std::string result = dir / ("results/" + id + ".h5");
@@ -190,8 +204,7 @@ TEST(SharingTest, PagesFollowTheNumericOrderOfIds) {
   }
   auto q = Open(dir);
   std::vector<std::string> ids;
-  for (int i = 0; i < 5; ++i)
-    ids.push_back(q->Submit(testing::TinySpec(), kAlice, {true, ""})->id());
+  for (int i = 0; i < 5; ++i) ids.push_back(q->Submit(testing::TinySpec(), kAlice, NewRun())->id());
   EXPECT_EQ(ids[0], "j-999999");
   EXPECT_EQ(ids[1], "j-1000000");
   v1::ListJobsRequest req;
@@ -202,7 +215,9 @@ TEST(SharingTest, PagesFollowTheNumericOrderOfIds) {
     ASSERT_TRUE(p.ok());
     for (const v1::Job& j : p->jobs) seen.push_back(j.id());
     // A job submitted between pages never shifts the later pages.
-    if (page == 0) q->Submit(testing::TinySpec(), kAlice, {true, ""});
+    if (page == 0) {
+      ASSERT_TRUE(q->Submit(testing::TinySpec(), kAlice, NewRun()).ok());
+    }
     if (p->next_page_token.empty()) break;
     req.set_page_token(p->next_page_token);
   }
