@@ -93,6 +93,8 @@ void WriteSummary(hid_t file, const RunOutput& out) {
   AttrDouble(sum, "numerical_restitution_max", out.numerical_restitution_max);
   AttrDouble(sum, "numerical_collision_time_s", out.numerical_collision_time_s);
   AttrDouble(sum, "settle_time_s", out.settle_time_s);
+  AttrInt(sum, "settle_capped", out.settle_capped ? 1 : 0);
+  AttrInt(sum, "bed_lattice_placement", out.lattice_placement ? 1 : 0);
   AttrInt(sum, "list_builds", out.list_builds);
   AttrDouble(sum, "final_skin_m", out.final_skin_m);
   AttrInt(sum, "threads", out.threads);

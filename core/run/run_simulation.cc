@@ -159,6 +159,13 @@ class JobRun : public RunState {
   int64_t settle_steps_ = 0, warm_steps_ = 0, sample_steps_ = 0;
   double settle_time_ = 0.0;
   double sample_wall_s_ = 0.0;
+
+  // Settling used all of its steps: the rest test never passed before the cap (a test passing at
+  // the very last step counts as capped too). From the archived settle time, so also after a
+  // resume.
+  bool SettleCapped() const {
+    return settle_time_ > 0.0 && std::llround(settle_time_ / config_.dt()) >= settle_steps_;
+  }
 };
 
 // Before the first step: the contact must be resolved by enough steps, and a head-on collision
@@ -247,6 +254,12 @@ Status JobRun::Settle() {
   driver_->set_total_steps(world_.step_count() + warm_steps_ + sample_steps_);
   spdlog::info("dem job: settled after {:.4g} s ({} steps), KE = {:.3g} J", settle_time_,
                world_.step_count(), world_.KineticEnergy());
+  if (SettleCapped()) {
+    spdlog::warn(
+        "dem job: settling stopped at its cap, settleTime = {:.4g} s, before the bed was at rest "
+        "(KE {:.3g} J, rest below {:.3g} J): the rotation starts on a moving bed",
+        config_.settle_time, world_.KineticEnergy(), rest_energy);
+  }
   return Status::Ok();
 }
 
@@ -302,6 +315,8 @@ RunOutput JobRun::Finish() {
   out.numerical_collision_time_s = probe_.duration_s;
   out.kinetic_energy_j = analyzers_->MeanKineticEnergy(world_.KineticEnergy());
   out.settle_time_s = settle_time_;
+  out.settle_capped = SettleCapped();
+  out.lattice_placement = scene_.lattice_placement;
   out.list_builds = world_.list_builds();
   out.final_skin_m = world_.skin();
   out.threads = world_.threads();

@@ -84,8 +84,12 @@ struct RunOutput {
   double numerical_restitution_max = 0.0;  // largest over them (the guard refuses >= 1)
   double numerical_collision_time_s = 0.0;
   double settle_time_s = 0.0;  // simulated time spent settling
-  int64_t list_builds = 0;     // neighbour-list builds over the whole run
-  double final_skin_m = 0.0;   // the list's Verlet skin at the end (it follows the step)
+  // Settling ended at settle_time (its cap) before the bed was found at rest, so the rotation
+  // started on a bed still moving; and whether the bed was placed on the lattice fallback.
+  bool settle_capped = false;
+  bool lattice_placement = false;
+  int64_t list_builds = 0;    // neighbour-list builds over the whole run
+  double final_skin_m = 0.0;  // the list's Verlet skin at the end (it follows the step)
   int threads = 1;
   // Derived constants actually used (logged and stored for provenance)
   double dt = 0.0;

@@ -45,6 +45,7 @@ StatusOr<Scene> BuildScene(const SimConfig& config, int threads,
   if (stopped()) return cancelled;
   if (!placement.ok()) return placement.status();
   scene.region_height = placement->region_height;
+  scene.lattice_placement = placement->lattice;
   scene.species = SpeciesOf(config);
   scene.d_max = (1.0 + config.polydispersity) * config.d;
   scene.d_min = placement->diameter.empty()

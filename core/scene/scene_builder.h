@@ -28,6 +28,9 @@ struct Scene {
   double d_min = 0.0;          // smallest diameter placed, m (the one a wall hole would pass)
   double skin = 0.0;           // Verlet skin of the first list build, m
   double region_height = 0.0;  // height of the placement region, m (settling waits its free fall)
+  // The bed went on the face-centred cubic lattice: random placement could not fit it
+  // (core/scene/bed_placement.h). Reported in /summary; a lattice bed settles differently.
+  bool lattice_placement = false;
   // Rough walls only: the smooth shell behind the wall spheres (R + d_w), and the widest hole of
   // their layer (core/scene/wall_holes.h).
   double backing_shell_radius = 0.0;

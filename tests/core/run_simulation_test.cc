@@ -79,6 +79,7 @@ TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   EXPECT_LT(o.max_kinetic_energy_j, 20.0 * o.kinetic_energy_j);
   EXPECT_GT(o.settle_time_s, 0.0);
   EXPECT_LE(o.settle_time_s, c.settle_time + 1e-9);
+  EXPECT_FALSE(o.lattice_placement);
   EXPECT_GT(o.particle_steps_per_second, 0.0);
   EXPECT_GT(o.kinetic_energy_j, 0.0);
   EXPECT_EQ(o.threads, 1);  // 321 particles: one thread per 2,000 at most
@@ -115,6 +116,34 @@ TEST(RunSimulationTest, SmallSceneProducesConsistentOutput) {
   EXPECT_TRUE(Same(obs.last_frame.angle_of_repose_deg, ob.angle_of_repose_deg()));
   EXPECT_TRUE(Same(obs.last_frame.flowing_layer_thickness_m, ob.flowing_layer_thickness_m()));
   EXPECT_TRUE(Same(obs.last_frame.surface_speed_m_s, ob.surface_speed_m_s()));
+}
+
+// What the protocol could not do as asked is reported (/summary settle_capped and
+// bed_lattice_placement): a bed too dense for random placement goes on the lattice, and a settling
+// cap shorter than the fall cannot find it at rest.
+TEST(RunSimulationTest, SettleCapAndLatticeFallbackAreReported) {
+  SimConfig c = SmallScene();
+  c.fill = 0.7;           // solid 0.42 of the sphere: more than random placement packs
+  c.settle_time = 0.005;  // the bed is still falling
+  c.warmup_revolutions = 0.0;
+  c.sample_revolutions = 0.002;
+  c.outputs.mean_fields = false;
+  StatusOr<RunOutput> r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_TRUE(r->lattice_placement);
+  EXPECT_TRUE(r->settle_capped);
+  EXPECT_NEAR(r->settle_time_s, c.settle_time, c.dt());
+  // Random placement, and a cap long enough for the rest test to pass first.
+  c = SmallScene();
+  c.settle_time = 2.0;
+  c.warmup_revolutions = 0.0;
+  c.sample_revolutions = 0.002;
+  c.outputs.mean_fields = false;
+  r = RunSimulation(c, nullptr);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_FALSE(r->lattice_placement);
+  EXPECT_FALSE(r->settle_capped) << r->settle_time_s;
+  EXPECT_LT(r->settle_time_s, c.settle_time);
 }
 
 TEST(RunSimulationTest, ObservablesNotAskedForAreNotComputed) {

@@ -63,6 +63,7 @@ void ExpectSameResult(const RunOutput& a, const RunOutput& b, const std::string&
   SCOPED_TRACE(where);
   EXPECT_EQ(a.steps, b.steps);
   EXPECT_EQ(a.list_builds, b.list_builds);
+  EXPECT_EQ(a.settle_capped, b.settle_capped);
   EXPECT_TRUE(SameBits(a.position, b.position));
   EXPECT_TRUE(SameBits(a.velocity, b.velocity));
   EXPECT_TRUE(SameBits(a.angular_velocity, b.angular_velocity));

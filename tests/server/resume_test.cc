@@ -52,10 +52,11 @@ void ExpectSameResult(const std::string& reference, const std::string& result) {
     const double y = testing::ReadDoubleAttr(b, "summary", name);
     EXPECT_TRUE(std::memcmp(&x, &y, sizeof x) == 0) << name << ": " << x << " vs " << y;
   }
-  EXPECT_EQ(testing::ReadIntAttr(a, "summary", "steps"),
-            testing::ReadIntAttr(b, "summary", "steps"));
-  EXPECT_EQ(testing::ReadIntAttr(a, "summary", "list_builds"),
-            testing::ReadIntAttr(b, "summary", "list_builds"));
+  for (const char* name : {"steps", "list_builds", "settle_capped", "bed_lattice_placement"}) {
+    const int64_t x = testing::ReadIntAttr(a, "summary", name);
+    EXPECT_GE(x, 0) << name << " is missing";
+    EXPECT_EQ(x, testing::ReadIntAttr(b, "summary", name)) << name;
+  }
   H5Fclose(a);
   H5Fclose(b);
 }
