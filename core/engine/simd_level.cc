@@ -12,6 +12,7 @@ bool Avx512Supported() {
   // libgcc's and compiler-rt's checks include the OS's support for the zmm state (XCR0). A
   // valgrind CPU reports none of these, so tools that cannot decode AVX-512 get the 4-lane law.
   static const bool supported =
+      (__builtin_cpu_init(), true) &&  // safe before main() too
       __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
       __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw") &&
       __builtin_cpu_supports("avx512cd");

@@ -252,13 +252,14 @@ Status JobRun::Settle() {
   if (!s.ok()) return s;
   settle_time_ = world_.time();
   driver_->set_total_steps(world_.step_count() + warm_steps_ + sample_steps_);
+  const double ke = world_.KineticEnergy();
   spdlog::info("dem job: settled after {:.4g} s ({} steps), KE = {:.3g} J", settle_time_,
-               world_.step_count(), world_.KineticEnergy());
+               world_.step_count(), ke);
   if (SettleCapped()) {
     spdlog::warn(
         "dem job: settling stopped at its cap, settleTime = {:.4g} s, before the bed was at rest "
         "(KE {:.3g} J, rest below {:.3g} J): the rotation starts on a moving bed",
-        config_.settle_time, world_.KineticEnergy(), rest_energy);
+        config_.settle_time, ke, rest_energy);
   }
   return Status::Ok();
 }
