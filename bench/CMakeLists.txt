@@ -10,3 +10,7 @@ if(TARGET dem_server)
   add_executable(dem_memory_bench memory_bench.cc)
   target_link_libraries(dem_memory_bench PRIVATE dem_server)
 endif()
+# The /summary observables recomputed from a file's /fields (bench/surface_speed_seeds.sh).
+add_executable(dem_fields_observables fields_observables.cc)
+target_include_directories(dem_fields_observables PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_link_libraries(dem_fields_observables PRIVATE dem_analysis ${HDF5_C_LIBRARIES})

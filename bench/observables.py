@@ -3,6 +3,8 @@
 
   observables.py ours RESULT.h5                  fields from demd's /fields
   observables.py lammps DUMP --grid RESULT.h5    LAMMPS dump snapshots binned on RESULT.h5's grid
+      [--write-fields OUT.h5]                    also writes them as OUT.h5's /fields (a copy of
+                                                 RESULT.h5), for bench/fields_observables.cc
 
 Binning matches core's mean-field accumulator: each particle's volume and mass-weighted velocity go
 to the cell that holds its centre. Prints JSON: dynamic angle of repose (degrees, from a straight-line
@@ -46,6 +48,7 @@ def load_lammps(dump, grid_file, density=1308.0):
     vol = np.zeros(shape)
     mom = np.zeros(shape + (3,))
     mass = np.zeros(shape)
+    count = np.zeros(shape, dtype=np.int64)
     snaps = 0
     for r, p, v in read_dump(dump):
         idx = [np.floor((p[:, a] - (c[0] - h / 2)) / h).astype(int) for a, c in enumerate((x, y, z))]
@@ -54,13 +57,26 @@ def load_lammps(dump, grid_file, density=1308.0):
         pv = 4.0 / 3.0 * np.pi * r[ok] ** 3
         np.add.at(vol, (iz, iy, ix), pv)
         np.add.at(mass, (iz, iy, ix), pv * density)
+        np.add.at(count, (iz, iy, ix), 1)
         for a in range(3):
             np.add.at(mom[..., a], (iz, iy, ix), pv * density * v[ok, a])
         snaps += 1
     comp = vol / (snaps * h ** 3)
     with np.errstate(invalid="ignore", divide="ignore"):
         vel = np.where(mass[..., None] > 0, mom / mass[..., None], 0.0)
-    return dict(comp=comp, vel=vel, x=x, y=y, z=z, spacing=h, R=ref["R"], samples=snaps)
+    return dict(comp=comp, vel=vel, x=x, y=y, z=z, spacing=h, R=ref["R"], samples=snaps,
+                count=count)
+
+
+def write_fields(fl, grid_file, out):
+    """A copy of grid_file whose /fields compacity, velocity and samples are fl's (same grid)."""
+    import shutil
+    shutil.copyfile(grid_file, out)
+    with h5py.File(out, "r+") as f:
+        g = f["fields"]
+        g["compacity"][...] = fl["comp"]
+        g["velocity"][...] = fl["vel"]
+        g["samples"][...] = fl["count"]
 
 
 def observables(fl, level=0.3):
@@ -104,7 +120,10 @@ if __name__ == "__main__":
     if kind == "ours":
         fields = load_ours(sys.argv[2])
     elif kind == "lammps":
-        fields = load_lammps(sys.argv[2], sys.argv[sys.argv.index("--grid") + 1])
+        grid = sys.argv[sys.argv.index("--grid") + 1]
+        fields = load_lammps(sys.argv[2], grid)
+        if "--write-fields" in sys.argv:
+            write_fields(fields, grid, sys.argv[sys.argv.index("--write-fields") + 1])
     else:
         sys.exit(__doc__)
     print(json.dumps(observables(fields)))

@@ -80,9 +80,10 @@ void AddSpecFlags(CLI::App* submit, SpecFlags& f) {
   AddText(submit, "--rpm", "NUMBER", f.rpm, "rotation speed, rev/min, [0.5, 60]");
   AddText(submit, "--d", "LENGTH", f.d, "particle diameter, [0.5mm, 8mm], e.g. 4mm");
   AddText(submit, "--tumbler-diameter", "LENGTH", f.tumbler_diameter, "[2cm, 50cm]; default 14cm");
-  AddText(submit, "--warmup-revolutions", "NUMBER", f.warmup_revolutions, "[0, 1000]; default 1");
+  AddText(submit, "--warmup-revolutions", "NUMBER", f.warmup_revolutions,
+          "[0, 1000]; default 1 estimated circulation, >= 0.5");
   AddText(submit, "--sample-revolutions", "NUMBER", f.sample_revolutions,
-          "[0.01, 1000]; default 1");
+          "[0.01, 1000]; default 1.25 x band circulations, >= 1");
   AddText(submit, "--seed", "UINT", f.seed, "random seed, unsigned integer; default 1");
   AddText(submit, "--collision-time", "TIME", f.collision_time,
           "binary collision time, [10us, 10ms] and at most the scene's stable limit; default from "

@@ -11,6 +11,7 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/message.h>
 
+#include "core/scene/protocol.h"
 #include "server/durable_file.h"
 #include "server/failpoint.h"
 #include "server/hdf5_writer.h"
@@ -77,7 +78,7 @@ void WriteSpecAttributes(hid_t group, const google::protobuf::Message& msg,
 // /summary: counts, timings, the derived constants, and the scalar observables (NaN when not
 // computed or undetermined). `complete` is written last: a reader that finds complete = 1 knows
 // every other object is there.
-void WriteSummary(hid_t file, const RunOutput& out) {
+void WriteSummary(hid_t file, const SimConfig& config, const RunOutput& out) {
   H5Id sum(H5Gcreate2(file, "summary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   AttrInt(sum, "particle_count", out.particle_count);
   AttrInt(sum, "wall_particle_count", out.wall_particle_count);
@@ -116,6 +117,9 @@ void WriteSummary(hid_t file, const RunOutput& out) {
   AttrDouble(sum, "recirculation_window_s", rc.window_s);
   AttrDouble(sum, "recirculation_time_complete_trips_s", rc.complete_trips_time_s);
   AttrInt(sum, "recirculation_complete_trips_particles", rc.complete_trips_particles);
+  // What sized the default windows before the run (core/scene/protocol.h), beside what was
+  // measured.
+  AttrDouble(sum, "estimated_circulation_time_s", EstimatedCirculationTime(config));
   AttrDouble(sum, "bed_smallest_diameter_m", out.bed_smallest_diameter_m);
   if (!out.wall_diameter.empty()) {
     AttrDouble(sum, "wall_largest_hole_m", out.wall_largest_hole_m);
@@ -169,7 +173,7 @@ Status WriteHdf5(const std::string& tmp, const v1::JobSpec& spec, const SimConfi
   }
   if (s.ok() && config.outputs.band && ob.band_computed) s = WriteBand(file, ob.band);
   if (!s.ok()) return s;
-  WriteSummary(file, out);
+  WriteSummary(file, config, out);
   if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) return Internal("cannot flush " + tmp);
   return Status::Ok();
 }

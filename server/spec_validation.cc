@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "core/scene/fidelity.h"
+#include "core/scene/protocol.h"
 #include "server/available_cpus.h"
 
 namespace dem {
@@ -168,7 +169,8 @@ void ObservableChoices(const v1::OutputSpec& o, SimConfig& c, Validator& v) {
   out.band_x_max = x_max;
   const double n = o.has_band_circulations() ? o.band_circulations() : 2;
   v.Check("outputs.band_circulations", n, {1, 10});
-  out.band_circulations = static_cast<int>(n);
+  // Converted only once in range: a uint32 up to 4e9 does not fit an int.
+  if (v.Valid("outputs.band_circulations")) out.band_circulations = static_cast<int>(n);
   // 0 = 1.5 d: three particle layers, enough to count and still a cut through the middle. Below
   // d / 2 the slab is thinner than a particle and holds mostly noise.
   const double w = o.has_band_slab_half_width() ? o.band_slab_half_width() : 0.0;
@@ -190,7 +192,7 @@ double Optional(Validator& v, const char* field, bool has, double value, double 
   return x;
 }
 
-// The scene: fill, wall, speed, size, tumbler, revolutions, seed.
+// The scene: fill, wall, speed, size, tumbler, seed.
 void SceneFields(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   v.Check("fill", spec.fill(), {0.0, 0.7, true, false});
   c.fill = spec.fill();
@@ -206,10 +208,6 @@ void SceneFields(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   c.d = spec.d();
   c.tumbler_radius = 0.5 * Optional(v, "tumbler_diameter", spec.has_tumbler_diameter(),
                                     spec.tumbler_diameter(), 0.14, {0.02, 0.5, false, false, "m"});
-  c.warmup_revolutions = Optional(v, "warmup_revolutions", spec.has_warmup_revolutions(),
-                                  spec.warmup_revolutions(), 1.0, {0.0, 1000.0});
-  c.sample_revolutions = Optional(v, "sample_revolutions", spec.has_sample_revolutions(),
-                                  spec.sample_revolutions(), 1.0, {0.01, 1000.0});
   c.seed = spec.has_seed() ? spec.seed() : 1;
 }
 
@@ -276,6 +274,18 @@ void Outputs(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
   ObservableChoices(o, c, v);
 }
 
+// Warm-up and sampling: the spec's, else derived from the scene's estimated circulation time and
+// what the outputs need (core/scene/protocol.h). Run after the scene and the outputs.
+void Protocol(const v1::JobSpec& spec, Validator& v, SimConfig& c) {
+  const bool scene_ok = v.Valid("fill") && v.Valid("rpm") && v.Valid("outputs.band_circulations");
+  c.warmup_revolutions =
+      Optional(v, "warmup_revolutions", spec.has_warmup_revolutions(), spec.warmup_revolutions(),
+               scene_ok ? DefaultWarmupRevolutions(c) : 1.0, {0.0, 1000.0});
+  c.sample_revolutions =
+      Optional(v, "sample_revolutions", spec.has_sample_revolutions(), spec.sample_revolutions(),
+               scene_ok ? DefaultSampleRevolutions(c) : 1.0, {0.01, 1000.0});
+}
+
 // What the ranges alone do not catch: numerics refused here with the nearest stable setting,
 // rather than queued to be stopped by a guard (core/scene/fidelity.h); geometry; the job's size.
 // Run once every field is in range (they need all of them).
@@ -322,6 +332,7 @@ StatusOr<SimConfig> SpecToConfig(const v1::JobSpec& spec, const ServerLimits& li
                            {0.01, 10.0, false, false, "s"});
   Threads(spec, limits, v, c);
   Outputs(spec, v, c);
+  Protocol(spec, v, c);
   if (spec.name().size() > 200)
     v.Fail("name", "name is " + std::to_string(spec.name().size()) +
                        " characters long; at most 200 are allowed");

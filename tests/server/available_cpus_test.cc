@@ -32,8 +32,9 @@ TEST(AvailableCpus, TheSmallestGrantWins) {
 TEST(AvailableCpus, ThisProcessCountsItsAffinityMask) {
   cpu_set_t set;
   ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
-  if (getenv("OMP_NUM_THREADS") == nullptr && getenv("SLURM_CPUS_PER_TASK") == nullptr)
+  if (getenv("OMP_NUM_THREADS") == nullptr && getenv("SLURM_CPUS_PER_TASK") == nullptr) {
     EXPECT_EQ(GrantedCpus().cpus, CPU_COUNT(&set));
+  }
 }
 
 // `demd run` under taskset (one CPU) and with the variables: the /spec threads it ran with.

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "core/scene/fidelity.h"
+#include "core/scene/protocol.h"
 #include "tests/server/test_util.h"
 
 namespace dem {
@@ -173,6 +174,39 @@ TEST(SpecValidation, EffectiveSpecRecordsEveryDefault) {
   EXPECT_DOUBLE_EQ(again->dt(), c->dt());
 }
 
+// Warm-up and window left open: sized from the scene's estimated circulation time
+// (core/scene/protocol.h); a spec's own values are kept; the effective spec records the derived
+// ones.
+TEST(SpecValidation, ProtocolDefaultsFollowTheCirculationTime) {
+  StatusOr<SimConfig> c = SpecToConfig(Good(), ServerLimits{});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->warmup_revolutions, DefaultWarmupRevolutions(*c));
+  EXPECT_DOUBLE_EQ(c->sample_revolutions, DefaultSampleRevolutions(*c));
+  EXPECT_NEAR(c->sample_revolutions, 1.77, 0.02);  // two band circulations of ~2.8 s, 25% margin
+  v1::JobSpec slow = Good();
+  slow.set_rpm(7.5);
+  StatusOr<SimConfig> s = SpecToConfig(slow, ServerLimits{});
+  ASSERT_TRUE(s.ok());
+  EXPECT_NEAR(s->sample_revolutions, c->sample_revolutions, 1e-12);  // same in revolutions
+  v1::JobSpec no_band = Good();
+  no_band.mutable_outputs()->set_band(false);
+  EXPECT_DOUBLE_EQ(SpecToConfig(no_band, ServerLimits{})->sample_revolutions, 1.0);
+  v1::JobSpec own = Good();
+  own.set_warmup_revolutions(0.0);
+  own.set_sample_revolutions(0.3);
+  StatusOr<SimConfig> o = SpecToConfig(own, ServerLimits{});
+  ASSERT_TRUE(o.ok());
+  EXPECT_DOUBLE_EQ(o->warmup_revolutions, 0.0);
+  EXPECT_DOUBLE_EQ(o->sample_revolutions, 0.3);
+  const v1::JobSpec e = EffectiveSpec(*c, Good());
+  EXPECT_DOUBLE_EQ(e.warmup_revolutions(), c->warmup_revolutions);
+  EXPECT_DOUBLE_EQ(e.sample_revolutions(), c->sample_revolutions);
+  // A bad fill is reported as such, not as a protocol that could not be derived.
+  v1::JobSpec bad = Good();
+  bad.set_fill(0.9);
+  ExpectRefused(bad, "fill", "(0, 0.7]");
+}
+
 TEST(SpecValidation, ObservableDefaultsAreThePapers) {
   StatusOr<SimConfig> c = SpecToConfig(Good(), ServerLimits{});
   ASSERT_TRUE(c.ok()) << c.status().message();
@@ -321,7 +355,7 @@ TEST(SpecValidation, BandFieldsInRange) {
   const v1::JobSpec crossed = with([](v1::OutputSpec* o) { o->set_band_x_min(-0.02); });
   ExpectRefused(crossed, "outputs.band_x_min = -0.02 m",
                 "must be below outputs.band_x_max = -0.03");
-  for (uint32_t n : {0u, 11u})
+  for (uint32_t n : {0u, 11u, 4000000000u})  // the last does not fit an int
     ExpectRefused(with([n](v1::OutputSpec* o) { o->set_band_circulations(n); }),
                   "outputs.band_circulations", "[1, 10]");
   for (double w : {0.001, -0.003, 0.036})
