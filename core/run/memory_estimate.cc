@@ -20,6 +20,7 @@
 #include "core/run/run_simulation.h"
 #include "core/run/sampling.h"
 #include "core/run/step_driver.h"
+#include "core/scene/protocol.h"
 #include "core/scene/scene_builder.h"
 
 namespace dem {
@@ -52,18 +53,6 @@ constexpr int64_t kFixedBytes = int64_t{5} << 20;
 constexpr int64_t kPerExtraThreadBytes = int64_t{1} << 20;
 // A streamed frame kept as a dem.v1.JobEvent: its three float slices plus the message.
 constexpr int64_t kFrameMessageBytes = 256;
-
-// Fraction u = h / R of the tumbler's radius covered by a bed of fill f at rest: the cap of height
-// h holds f of the sphere, u^2 (3 - u) = 4 f. The wetted wall is 2 pi R^2 u.
-double CapHeightFraction(double fill) {
-  const double target = 4.0 * std::clamp(fill, 0.0, 1.0);
-  double lo = 0.0, hi = 2.0;
-  for (int it = 0; it < 60; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (mid * mid * (3.0 - mid) < target ? lo : hi) = mid;
-  }
-  return hi;
-}
 
 int64_t Cube(int64_t n) { return n * n * n; }
 
@@ -145,7 +134,9 @@ JobMemoryEstimate EstimateJobMemory(const SimConfig& c, int64_t bed_particles,
   e.threads = threads;
 
   // The wetted wall and the shells of particles near it.
-  const double wetted = 2.0 * kPi * r * r * CapHeightFraction(c.fill);
+  // The wetted wall of a bed at rest: the cap of height R (1 + z_s / R), area 2 pi R^2 (1 + z_s /
+  // R).
+  const double wetted = 2.0 * kPi * r * r * (1.0 + FillSurfaceHeight(c.fill));
   const int64_t shell =
       std::min<int64_t>(n, std::llround(kWallShellPerArea * wetted / (c.d * c.d)));
   const int64_t near_shell =

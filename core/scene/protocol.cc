@@ -22,17 +22,21 @@ double EstimatedCirculationTime(const SimConfig& config) {
   return kCirculationFactor * arc / config.omega();
 }
 
+namespace {
+double EstimatedCirculationRevolutions(const SimConfig& config) {
+  return EstimatedCirculationTime(config) * config.omega() / (2.0 * kPi);
+}
+}  // namespace
+
 double DefaultWarmupRevolutions(const SimConfig& config) {
-  const double period = 2.0 * kPi / config.omega();
   return std::max(kMinWarmupRevolutions,
-                  kWarmupCirculations * EstimatedCirculationTime(config) / period);
+                  kWarmupCirculations * EstimatedCirculationRevolutions(config));
 }
 
 double DefaultSampleRevolutions(const SimConfig& config) {
   if (!config.outputs.band) return kMinSampleRevolutions;
-  const double period = 2.0 * kPi / config.omega();
   return std::max(kMinSampleRevolutions, kBandWindowMargin * config.outputs.band_circulations *
-                                             EstimatedCirculationTime(config) / period);
+                                             EstimatedCirculationRevolutions(config));
 }
 
 }  // namespace dem
