@@ -7,9 +7,11 @@
 # (e.g. the main checkout's build/server/demd) on the same loads.
 #
 # Usage: bench/contention.sh [WORK_DIR]   (env: DEMD = the demd to time, default build/server/demd;
-#        DEMD_BASE = a second demd timed beside it; LOADS = competitor counts, default "0 1 2";
-#        SETTLE = settle time in s, default 0.15; SAMPLE_REV = sampled revolutions, default 0.05;
-#        REPEAT = runs of each job per load, the best kept, default 1)
+#        DEMD_BASE = a second demd timed beside it; DEMD_SPIN = a demd timed with libgomp's default
+#        spinning waits (GOMP_SPINCOUNT=300000, as before issue 19: the no-load reference);
+#        LOADS = competitor counts, default "0 1 2"; SETTLE = settle time in s, default 0.15;
+#        SAMPLE_REV = sampled revolutions, default 0.05; REPEAT = runs of each job per load,
+#        interleaved between the binaries, the median reported, default 1)
 # The short settle leaves the bed still moving when sampling starts: the state is the same for
 # every job (the run is deterministic per thread count), so the figures compare, but they are not
 # the steady rotating phase of bench/throughput.sh. Each job runs with OMP_WAIT_POLICY and
@@ -20,6 +22,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/build/contention}
 demd=${DEMD:-$root/build/server/demd}
 base=${DEMD_BASE:-}
+spin=${DEMD_SPIN:-}
 loads=${LOADS:-"0 1 2"}
 repeat=${REPEAT:-1}
 mkdir -p "$work"
@@ -53,9 +56,9 @@ stop_load() {
 }
 trap stop_load EXIT
 
-rate() {  # demd threads tag -> "particle-steps/s of the sampling phase, digest of /particles"
+rate() {  # demd threads tag [VAR=VALUE] -> "particle-steps/s of the sampling phase, digest"
   local out=$work/$3-t$2.h5
-  if ! env -u OMP_WAIT_POLICY -u GOMP_SPINCOUNT -u OMP_NUM_THREADS \
+  if ! env -u OMP_WAIT_POLICY -u GOMP_SPINCOUNT -u OMP_NUM_THREADS ${4:+"$4"} \
     "$1" run --spec "$work/spec.json" --threads "$2" --out "$out" > "$work/$3-t$2.log" 2>&1; then
     tail -3 "$work/$3-t$2.log" >&2
     return 1
@@ -70,37 +73,39 @@ f["particles"].visititems(lambda name, d: h.update(name.encode() + d[()].tobytes
 print(f["summary"].attrs["particle_steps_per_second"], h.hexdigest()[:12])
 PY
 }
-best() {  # demd threads tag -> the best of REPEAT runs, and the digest of the final state
-  local res r d b=0
-  for _ in $(seq "$repeat"); do
-    res=$(rate "$@")
-    read -r r d <<< "$res"
-    b=$(/usr/bin/python3 -c "print(max($b, $r))")
-  done
-  echo "$b $d"
-}
-
+median() { /usr/bin/python3 -c 'import statistics, sys; print(statistics.median(map(float, sys.argv[1:])))' "$@"; }
 cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
 echo "CPU: $cpu; $(nproc) cores; $(date -u '+%F %H:%M UTC'); commit $(git -C "$root" rev-parse --short HEAD); competitors: $(command -v stress-ng > /dev/null && echo stress-ng || echo 'bash busy loops')"
 echo "before: $(uptime)"
-bins=("new:$demd")
-[ -n "$base" ] && bins+=("base:$base")
+bins=("new:$demd:")
+[ -n "$base" ] && bins+=("base:$base:")
+[ -n "$spin" ] && bins+=("spin:$spin:GOMP_SPINCOUNT=300000")
 rows=()
 for n in $loads; do
   start_load "$n"
+  declare -A runs=() state=()
+  for r in $(seq "$repeat"); do  # interleaved: a drift of the machine hits every binary alike
+    for b in "${bins[@]}"; do
+      IFS=: read -r tag bin env <<< "$b"
+      for t in 2 1; do
+        read -r v d <<< "$(rate "$bin" "$t" "$tag-load$n" "$env")"
+        runs[$tag$t]+=" $v"
+        state[$tag$t]=$d
+      done
+    done
+  done
   for b in "${bins[@]}"; do
-    tag=${b%%:*} bin=${b#*:}
-    r2=$(best "$bin" 2 "$tag-load$n")
-    r1=$(best "$bin" 1 "$tag-load$n")
-    rows+=("$n $tag $r2 $r1")
-    echo "  $n competitors, $tag: 2 threads ${r2% *} (state ${r2#* }), 1 thread ${r1% *} (state ${r1#* })" >&2
+    IFS=: read -r tag bin env <<< "$b"
+    m2=$(median ${runs[${tag}2]}) m1=$(median ${runs[${tag}1]})
+    rows+=("$n $tag $m2 ${state[${tag}2]} $m1 ${state[${tag}1]}")
+    echo "  $n competitors, $tag: 2 threads${runs[${tag}2]}, 1 thread${runs[${tag}1]}" >&2
   done
   stop_load
 done
 echo "after: $(uptime)"
 printf '%s\n' "${rows[@]}" | /usr/bin/python3 -c '
 import sys
-print("| competitors | demd | 2 threads (p-steps/s) | 1 thread (p-steps/s) | 2-thread / 1-thread "
+print("| competitors | demd | 2 threads (p-steps/s, median) | 1 thread (median) | 2-thread / 1-thread "
       "| final state (2 t / 1 t) |")
 print("| --- | --- | --- | --- | --- | --- |")
 for line in sys.stdin:

@@ -36,12 +36,13 @@ if(CLIENT_TEST_SOURCES AND TARGET dem_client)
   target_link_libraries(dem_client_tests PRIVATE dem_client GTest::gtest_main)
   gtest_discover_tests(dem_client_tests DISCOVERY_TIMEOUT 60)
 endif()
-# ThreadSanitizer's suites (scripts/test-sanitizers tsan): the pair loop, the neighbour and
-# rough-wall lists and the job queue, in one executable of their own so that the tsan build
+# ThreadSanitizer's suites (scripts/test-sanitizers tsan): the pair loop, the step's thread team
+# and flag waits, the neighbour and rough-wall lists and the job queue, in one executable of their own so that the tsan build
 # compiles only them (prefixed "threaded." beside the same tests of the other executables).
 if(DEM_SANITIZE MATCHES "thread" AND TARGET dem_server)
   add_executable(dem_threaded_tests EXCLUDE_FROM_ALL core/pair_force_test.cc
-    core/neighbor_list_test.cc server/job_queue_test.cc)
+    core/thread_team_test.cc core/flag_wait_test.cc core/neighbor_list_test.cc
+    server/job_queue_test.cc)
   target_link_libraries(dem_threaded_tests PRIVATE dem_server GTest::gtest_main)
   gtest_discover_tests(dem_threaded_tests TEST_PREFIX threaded. DISCOVERY_TIMEOUT 120
     PROPERTIES TIMEOUT 1800)

@@ -19,14 +19,13 @@
 #include <cmath>
 #include <vector>
 
-#include <omp.h>
-
 #include "core/engine/contact_law.h"
 #include "core/engine/flag_wait.h"
 #include "core/engine/neighbor_list.h"
 #include "core/engine/particles.h"
 #include "core/engine/simd.h"
 #include "core/engine/simd_level.h"
+#include "core/engine/thread_team.h"
 
 namespace dem {
 
@@ -187,17 +186,18 @@ class PairForceCompute {
   SimdLevel simd_level() const { return wide_ ? SimdLevel::kAvx512 : SimdLevel::kAvx2; }
 
   // Sets p.f and p.torque to the pair forces (the previous values are discarded) and returns the
-  // largest overlap / (r_i + r_j) among touching pairs. Then, still inside the parallel region and
-  // as soon as the pair forces of some of its rows are complete, each thread calls
+  // largest overlap / (r_i + r_j) among touching pairs, on the threads of `team`. Then, still
+  // inside the team's task and as soon as the pair forces of some of its rows are complete, each
+  // thread calls
   // `rows_done(begin, end, &max_ratio)` on them, twice (two ranges that together cover its rows):
   // the caller adds there what only touches those particles (wall contacts, the closing half kick)
   // while they are in cache, without another fork and join.
   template <class Evaluator, class RowsDone>
-  double Compute(const Evaluator& eval, NeighborList& list, Particles& p, int threads,
+  double Compute(const Evaluator& eval, NeighborList& list, Particles& p, ThreadTeam& team,
                  RowsDone&& rows_done);
   template <class Evaluator>
-  double Compute(const Evaluator& eval, NeighborList& list, Particles& p, int threads) {
-    return Compute(eval, list, p, threads, [](size_t, size_t, double*) {});
+  double Compute(const Evaluator& eval, NeighborList& list, Particles& p, ThreadTeam& team) {
+    return Compute(eval, list, p, team, [](size_t, size_t, double*) {});
   }
 
   // Rows per block of the three-pass loop: small enough that a block's contacts and their results
@@ -266,8 +266,9 @@ class PairForceCompute {
 // two blocks' entries are disjoint, so the order of their passes does not matter.
 template <class Evaluator, class RowsDone>
 double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Particles& p,
-                                 int threads, RowsDone&& rows_done) {
+                                 ThreadTeam& team, RowsDone&& rows_done) {
   constexpr bool kRot = Evaluator::kTangential;
+  const int threads = team.size();
   const size_t n = p.size();
   // Private buffers (threads > 1 only), kept zero between calls: the reduction clears what it
   // reads.
@@ -294,12 +295,10 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
   const double* mass = p.mass.data();
   double* fs = Flat(p.f);
   double* ts = Flat(p.torque);
-  double max_ratio = 0.0;
+  std::vector<double> ratios(threads, 0.0);  // each thread's largest overlap ratio
 
-#pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_ratio)
-  {
-    const int t = omp_get_thread_num();
-    const int nt = omp_get_num_threads();
+  team.Run([&](const int t, const int nt) {
+    double max_ratio = 0.0;
     size_t i0, i1;
     BalancedShare(list.work_, n, t, nt, &i0, &i1);
     Buffer& buf = buffers_[t];
@@ -438,8 +437,9 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
       }
     }
     rows_done(i0, split, &max_ratio);
-  }
-  return max_ratio;
+    ratios[t] = max_ratio;
+  });
+  return *std::max_element(ratios.begin(), ratios.end());
 }
 
 }  // namespace dem

@@ -13,10 +13,9 @@
 #include <cstdint>
 #include <vector>
 
-#include <omp.h>
-
 #include "core/engine/force_compute.h"
 #include "core/engine/particles.h"
+#include "core/engine/thread_team.h"
 
 namespace dem {
 
@@ -33,7 +32,7 @@ class VelocityVerlet {
   // cache lines stay in its core.
   template <bool kRotation>
   double KickDrift(Particles& p, const std::vector<Vec3>& x_ref, const std::vector<uint64_t>& work,
-                   int threads) const {
+                   ThreadTeam& team) const {
     const double h = 0.5 * dt_, dt = dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     const size_t n = p.size();
@@ -45,12 +44,12 @@ class VelocityVerlet {
     const double* __restrict xr = Flat(x_ref);
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
-    assert(work.size() == n + 1);  // World builds the list before the first step
-    double max_d2 = 0.0;
-#pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_d2)
-    {
+    assert(work.size() == n + 1);                   // World builds the list before the first step
+    std::vector<double> partial(team.size(), 0.0);  // each thread's largest displacement
+    team.Run([&](int thread, int threads) {
       size_t b, e;
-      BalancedShare(work, n, omp_get_thread_num(), omp_get_num_threads(), &b, &e);
+      BalancedShare(work, n, thread, threads, &b, &e);
+      double max_d2 = 0.0;
 #pragma omp simd reduction(max : max_d2)
       for (size_t i = b; i < e; ++i) {
         const double hm = h * im[i];
@@ -73,8 +72,9 @@ class VelocityVerlet {
                      d2 = x[3 * i + 2] - xr[3 * i + 2];
         max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
       }
-    }
-    return max_d2;
+      partial[thread] = max_d2;
+    });
+    return *std::max_element(partial.begin(), partial.end());
   }
 
   // Second half kick with the forces at the new positions, on particles [begin, end): World runs

@@ -107,21 +107,24 @@ void RoughWallContacts::Visit(Archive& ar, size_t n) {
     if (k >= wall_->size()) return ar.Fail(bad);
 }
 
-bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, int threads) const {
+bool RoughWallContacts::NeedsRebuild(const Particles& p, double theta, ThreadTeam* team) const {
   const double c = std::cos(theta), s = std::sin(theta);
   const double limit2 = skin_ * skin_;
-  const int64_t m = static_cast<int64_t>(particles_.size());
+  const size_t m = particles_.size();
+  auto worst_of = [&](size_t q0, size_t q1) {
+    double worst = 0.0;
+    for (size_t q = q0; q < q1; ++q) {
+      const Vec3 xt = RotateX(p.x[particles_[q]], c, -s);
+      worst = std::max(worst, (xt - x_ref_tumbler_[q]).squaredNorm());
+    }
+    return worst;
+  };
   // Every step, over the whole wall shell: shared between the threads once the shell is large
-  // enough to pay for a fork and join (a few microseconds).
-  double worst = 0.0;
-#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && m > 512) \
-    reduction(max                                                                          \
-              : worst)
-  for (int64_t q = 0; q < m; ++q) {
-    const Vec3 xt = RotateX(p.x[particles_[q]], c, -s);
-    worst = std::max(worst, (xt - x_ref_tumbler_[q]).squaredNorm());
-  }
-  return worst > limit2;
+  // enough to pay for waking them (a few microseconds).
+  if (team == nullptr || team->size() == 1 || m <= 512) return worst_of(0, m) > limit2;
+  std::vector<double> worst(team->size(), 0.0);
+  team->Run([&](int t, int nt) { worst[t] = worst_of(m * t / nt, m * (t + 1) / nt); });
+  return *std::max_element(worst.begin(), worst.end()) > limit2;
 }
 
 }  // namespace dem

@@ -21,6 +21,7 @@
 #include "core/engine/archive.h"
 #include "core/engine/particles.h"
 #include "core/engine/rough_wall.h"
+#include "core/engine/thread_team.h"
 #include "core/engine/walls.h"
 
 namespace dem {
@@ -51,7 +52,7 @@ class RoughWallContacts {
   void Build(const Particles& p, double theta, const std::vector<uint32_t>& previous_index,
              int threads);
   // True when a candidate moved more than skin in the tumbler frame since the build.
-  bool NeedsRebuild(const Particles& p, double theta, int threads = 1) const;
+  bool NeedsRebuild(const Particles& p, double theta, ThreadTeam* team = nullptr) const;
 
   // Adds the forces of candidate particles [begin, end) of `particles()`; omega about x.
   template <bool kFriction>

@@ -116,13 +116,12 @@ void World::Step() {
 template <bool kFriction>
 void World::StepImpl() {
   if (!ready_) Prepare();
-  const double d2 = integrator_.KickDrift<kFriction>(p_, list_.reference_positions(), list_.work_,
-                                                     config_.threads);
+  const double d2 =
+      integrator_.KickDrift<kFriction>(p_, list_.reference_positions(), list_.work_, team());
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
   ++steps_since_build_;
-  if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, config_.threads)))
-    Rebuild(d2);
+  if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, &team()))) Rebuild(d2);
   ComputeForces<kFriction, true>();
   ++steps_;
 }
@@ -130,7 +129,6 @@ void World::StepImpl() {
 template <bool kFriction, bool kKick>
 void World::ComputeForces() {
   const double dt = config_.dt;
-  const int threads = config_.threads;
   LinearSpringDashpot<kFriction> eval{pair_params_, dt};
   const Vec3 omega(omega_, 0.0, 0.0);
   // Walls after the pair reduction, on each thread's own rows: a wall contact touches only its
@@ -152,7 +150,7 @@ void World::ComputeForces() {
       plane.AddForces<kFriction>(wall_params_, dt, i0, i1, p_, max_ratio);
     if (kKick) integrator_.KickRange<kFriction>(p_, i0, i1);
   };
-  const double ratio = pairs_.Compute(eval, list_, p_, threads, rows_done);
+  const double ratio = pairs_.Compute(eval, list_, p_, team(), rows_done);
   max_overlap_ratio_ = std::max(max_overlap_ratio_, ratio);
 }
 

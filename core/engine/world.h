@@ -6,9 +6,9 @@
 // Analyzers (kinetic energy, mean fields, guards) only read particles().
 //
 // Usage: configure, AddParticle(...) and set walls, then Step() / Run(n). A World holds no global
-// state, so several can run at once on different threads; each uses `threads` OpenMP threads. A
-// World is copyable (a copy continues the same trajectory; a rough wall's fixed particles are
-// shared).
+// state, so several can run at once on different threads; each uses `threads` threads (its own
+// ThreadTeam for the step, OpenMP for the list builds). A World is copyable (a copy continues the
+// same trajectory with a team of its own; a rough wall's fixed particles are shared).
 #pragma once
 
 #include <cstdint>
@@ -25,6 +25,7 @@
 #include "core/engine/rough_wall_contacts.h"
 #include "core/engine/simd_level.h"
 #include "core/engine/species.h"
+#include "core/engine/thread_team.h"
 #include "core/engine/walls.h"
 
 namespace dem {
@@ -143,7 +144,20 @@ class World {
   template <bool kFriction, bool kKick>
   void ComputeForces();
 
+  // The threads of the step, started at the first use; a copy or an assignment starts its own.
+  struct TeamSlot {
+    std::unique_ptr<ThreadTeam> team;
+    TeamSlot() = default;
+    TeamSlot(const TeamSlot&) {}
+    TeamSlot& operator=(const TeamSlot&) { return *this; }
+  };
+  ThreadTeam& team() {
+    if (!team_.team) team_.team = std::make_unique<ThreadTeam>(config_.threads);
+    return *team_.team;
+  }
+
   WorldConfig config_;
+  TeamSlot team_;
   bool friction_ = false;
   ContactParams pair_params_, wall_params_;
   double skin_ = 0.0;

@@ -45,10 +45,23 @@ TEST(FlagWaitTest, PublishedFlagReturnsAtOnceAndOtherValuesWait) {
   EXPECT_TRUE(returned);
 }
 
+TEST(FlagWaitTest, AwaitChangeReturnsTheNewValueAndSleepersAreCounted) {
+  std::atomic<uint32_t> flag{4};
+  EXPECT_EQ(AwaitChange(flag, 3), 4u);  // already different: at once
+  uint32_t seen = 0;
+  std::thread waiter([&] { seen = AwaitChange(flag, 4); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(flag_sleepers.load(), 1);  // past its spins: asleep on the futex
+  PublishFlag(flag, 11);
+  waiter.join();
+  EXPECT_EQ(seen, 11u);
+  EXPECT_EQ(flag_sleepers.load(), 0);
+}
+
 TEST(FlagWaitTest, SpinIsBrief) {
-  // A few microseconds of pause instructions and a few yields (flag_wait.cc says why).
+  // Tens of microseconds of pause instructions and no yields (flag_wait.cc says why).
   EXPECT_LE(FlagWaitBudgetInUse().spins, 1024);
-  EXPECT_LE(FlagWaitBudgetInUse().yields, 16);
+  EXPECT_EQ(FlagWaitBudgetInUse().yields, 0);
 }
 
 }  // namespace

@@ -154,7 +154,9 @@ TEST(NeighborListTest, NonFiniteAndHugePositionsAreStraysWithoutPairs) {
     EXPECT_EQ(list.grid().strays(), strays.size());
     std::set<std::pair<uint32_t, uint32_t>> found;
     for (uint32_t i = 0; i < p.size(); ++i) {
-      if (list.grid().IsStray(i)) EXPECT_EQ(list.start_[i + 1], list.start_[i]) << i;
+      if (list.grid().IsStray(i)) {
+        EXPECT_EQ(list.start_[i + 1], list.start_[i]) << i;
+      }
       for (uint32_t s = list.start_[i]; s < list.start_[i + 1]; ++s) {
         const uint32_t j = list.j_[s];
         EXPECT_FALSE(list.grid().IsStray(j)) << i << " " << j;

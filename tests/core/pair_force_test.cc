@@ -142,6 +142,7 @@ TEST(PairForceTest, BlockedSimdLoopMatchesDirectSumForAnyThreadCount) {
     NeighborList list(0.0006, true);
     list.Build(p, {}, threads);
     PairForceCompute pairs;
+    ThreadTeam team(threads);
     const LinearSpringDashpot<true> eval{c, dt};
     std::map<std::pair<size_t, size_t>, std::array<double, 3>> history;
     size_t touching = 0;
@@ -149,7 +150,7 @@ TEST(PairForceTest, BlockedSimdLoopMatchesDirectSumForAnyThreadCount) {
       // Move everything a little between calls (within the skin): contacts are made and broken,
       // histories of lasting ones grow.
       for (size_t i = 0; i < p.size(); ++i) p.x[i] += 5e-5 * p.v[i];
-      pairs.Compute(eval, list, p, threads);
+      pairs.Compute(eval, list, p, team);
       const Reference r = DirectForces(p, c, dt, &history);
       touching = history.size();
       double scale = 0.0;
@@ -179,12 +180,13 @@ TEST(PairForceTest, RowsDoneSeesEachRowOnceWithItsFinalForce) {
     NeighborList list(0.0006, true);
     list.Build(p, {}, threads);
     PairForceCompute pairs;
+    ThreadTeam team(threads);
     const LinearSpringDashpot<true> eval{c, 2e-6};
     std::vector<int> calls_on(p.size(), 0);
     std::vector<Vec3> seen_f(p.size()), seen_t(p.size());
     std::mutex mu;
     int ranges = 0;
-    pairs.Compute(eval, list, p, threads, [&](size_t b, size_t e, double*) {
+    pairs.Compute(eval, list, p, team, [&](size_t b, size_t e, double*) {
       std::lock_guard<std::mutex> lock(mu);
       ++ranges;
       for (size_t k = b; k < e; ++k) {
