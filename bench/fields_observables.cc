@@ -4,13 +4,19 @@
 // on the same grid (bench/observables.py --write-fields), so that both programs' fields go through
 // the very definition /summary reports (bench/surface_speed_seeds.sh).
 //
-//   dem_fields_observables FILE.h5   prints one JSON line
+//   dem_fields_observables FILE.h5                     prints one JSON line
+//   dem_fields_observables FILE.h5 --depth X0 H1,H2,...  adds the mean trajectories from the seed
+//   at
+//       axial position X0 (m) at each height H above the wall (m), through core/analysis's own
+//       integrator: the paper's figure depth30 (seeds 2, 6, 10, 14 and 18 mm above the wall)
 //
 // Reads /fields/{compacity,velocity,samples,valid} with their "origin" and "spacing" attributes,
 // and the tumbler radius from /spec's "tumbler_diameter" attribute.
 #include <hdf5.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -67,11 +73,50 @@ bool ReadFields(const char* path, dem::MeanFields* f, double* radius) {
          ReadDataset(g, "valid", H5T_NATIVE_UINT8, cells, &f->valid);
 }
 
+// "0.002,0.006" -> {0.002, 0.006}; false on anything that is not a number.
+bool ParseList(const std::string& text, std::vector<double>* out) {
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    char* end = nullptr;
+    out->push_back(std::strtod(item.c_str(), &end));
+    if (end == item.c_str() || *end != '\0') return false;
+  }
+  return !out->empty();
+}
+
+// The JSON array of one trajectory per height from the seed at x0 (NaN printed as null).
+std::string DepthTrajectories(const dem::MeanFields& fields, double radius, double x0,
+                              const std::vector<double>& heights) {
+  auto number = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return v == v ? std::string(buf) : std::string("null");
+  };
+  std::string out = "[";
+  for (size_t i = 0; i < heights.size(); ++i) {
+    const std::vector<Eigen::Vector3d> seed = dem::TrajectorySeeds({x0}, radius, heights[i]);
+    dem::Trajectory t;
+    if (!seed.empty()) t = dem::IntegrateTrajectory(fields, seed[0]);
+    out += (i ? ", " : "") + std::string("{\"height_m\": ") + number(heights[i]) +
+           ", \"displacement_m\": " + number(t.displacement_m) +
+           ", \"drift_m\": " + number(t.drift_m) +
+           ", \"circulation_time_s\": " + number(t.circulation_time_s) + "}";
+  }
+  return out + "]";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: %s FILE.h5\n", argv[0]);
+  std::vector<double> heights;
+  double x0 = 0.0;
+  char* end = nullptr;
+  const bool depth = argc == 5 && std::string(argv[2]) == "--depth" &&
+                     (x0 = std::strtod(argv[3], &end), end != argv[3] && *end == '\0') &&
+                     ParseList(argv[4], &heights);
+  if (argc != 2 && !depth) {
+    std::fprintf(stderr, "usage: %s FILE.h5 [--depth X0 H1,H2,...]\n", argv[0]);
     return 2;
   }
   dem::MeanFields fields;
@@ -83,8 +128,10 @@ int main(int argc, char** argv) {
   const dem::BulkObservables b = dem::ComputeBulkObservables(fields, radius);
   std::printf(
       "{\"angle_of_repose_deg\": %.6g, \"surface_speed_m_s\": %.6g, \"surface_streamwise_m_s\": "
-      "%.6g, \"surface_columns\": %d, \"flowing_layer_thickness_m\": %.6g}\n",
+      "%.6g, \"surface_columns\": %d, \"flowing_layer_thickness_m\": %.6g%s%s}\n",
       b.angle.angle_deg, b.surface_speed.speed_m_s, b.surface_speed.streamwise_m_s,
-      b.surface_speed.columns, b.flowing_layer.centre_thickness_m);
+      b.surface_speed.columns, b.flowing_layer.centre_thickness_m,
+      depth ? ", \"depth_trajectories\": " : "",
+      depth ? DepthTrajectories(fields, radius, x0, heights).c_str() : "");
   return 0;
 }

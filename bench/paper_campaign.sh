@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Issue 18 items 5-8: the paper-2mm campaign, run as a user of the service would run it: one demd
+# server on a data directory that outlives the session, the jobs queued as labelled sweeps in the
+# order they matter, each job checkpointed (a stopped server resumes them when it starts again).
+#
+#   bench/paper_campaign.sh start  [DIR]   start demd on DIR (pinned copy of the binary), queue
+#                                          every sweep whose label has no job on it yet (a
+#                                          resubmitted spec would queue a second run)
+#   bench/paper_campaign.sh status [DIR]   the jobs, their state and progress
+#   bench/paper_campaign.sh fetch  [DIR]   fetch every SUCCEEDED result to DIR/results/<sweep>/
+#   bench/paper_campaign.sh stop   [DIR]   SIGTERM: running jobs checkpoint, demd exits
+#
+# DIR defaults to /work/campaign (outside the clone, so that it survives a fresh checkout). Env:
+# DEMD, DEMCTL (default build/), WORKERS (2), THREADS (threads per job, 1), PORT (50561).
+# Threads per job are fixed so that a resumed job gives the same arrays as an unbroken one.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cmd=${1:-status}
+dir=${2:-/work/campaign}
+port=${PORT:-50561}
+workers=${WORKERS:-2}
+threads=${THREADS:-1}
+demctl=${DEMCTL:-$root/build/client/demctl}
+server=127.0.0.1:$port
+ctl() { "$demctl" --server "$server" "$@"; }
+
+# The campaign, in priority order (the queue is first in, first out). Each line: LABEL then demctl
+# sweep flags. The preset is fast (docs/paper.md justifies it with the control sweeps); 15 rpm and
+# the defaults of the protocol otherwise (docs/protocol.md). p2-*: paper-2mm; p1-*: paper-1mm
+# (issue 18 item 9, about 4.7 h per job on one thread).
+sweeps() {
+  local common="--d 2mm --rpm 15 --fidelity fast --threads $threads"
+  cat <<EOF
+p2-main-s1 $common --fill 0.3 --roughness 0,2mm --seed 1
+p2-main-s2 $common --fill 0.3 --roughness 0,2mm --seed 2
+p2-roughness-s1 $common --fill 0.3 --roughness 0.5mm,1mm,3mm,4mm,6mm --seed 1
+p2-fill-s1 $common --fill 0.2,0.5 --roughness 0,2mm --seed 1
+p2-main-s3 $common --fill 0.3 --roughness 0,2mm --seed 3
+p2-control-balanced --d 2mm --rpm 15 --fidelity balanced --threads $threads --fill 0.3 --roughness 0 --seed 1
+p1-main-s1 --d 1mm --rpm 15 --fidelity fast --threads $threads --fill 0.3 --roughness 0,1mm --seed 1
+p2-control-reference --d 2mm --rpm 15 --fidelity reference --threads $threads --fill 0.3 --roughness 0 --seed 1
+EOF
+}
+
+case $cmd in
+start)
+  mkdir -p "$dir/bin" "$dir/results"
+  if ! ctl list --limit 1 > /dev/null 2>&1; then
+    # Pin the binary: a rebuild of the clone must not change the engine under a running campaign.
+    [ -x "$dir/bin/demd" ] || cp "${DEMD:-$root/build/server/demd}" "$dir/bin/demd"
+    nohup "$dir/bin/demd" serve --listen "$server" --data-dir "$dir/data" --workers "$workers" \
+      --checkpoint-interval 5min --max-crashes 10 >> "$dir/demd.log" 2>&1 &
+    echo $! > "$dir/demd.pid"
+    for _ in $(seq 50); do ctl list --limit 1 > /dev/null 2>&1 && break; sleep 0.2; done
+  fi
+  sweeps | while read -r label flags; do
+    if ctl list --limit 1 --sweep "$label" --json | grep -q "\"id\""; then
+      echo "already queued: $label"
+      continue
+    fi
+    # shellcheck disable=SC2086  # flags are words
+    ctl sweep --label "$label" $flags > /dev/null
+  done
+  ;;
+status)
+  ctl list --limit 0
+  ;;
+fetch)
+  ctl list --limit 0 --json | /usr/bin/python3 -c '
+import json, sys
+for j in json.load(sys.stdin).get("jobs", []):
+    if j.get("state") == "JOB_STATE_SUCCEEDED":
+        print(j["id"], j.get("sweep") or "none")
+' | while read -r id label; do
+    out="$dir/results/$label/$id.h5"
+    [ -f "$out" ] && continue
+    mkdir -p "$dir/results/$label"
+    ctl fetch "$id" -o "$out" && echo "fetched $label/$id"
+  done
+  ;;
+stop)
+  [ -f "$dir/demd.pid" ] && kill -TERM "$(cat "$dir/demd.pid")" && echo "demd told to checkpoint and stop"
+  ;;
+*)
+  echo "usage: $0 start|status|fetch|stop [DIR]" >&2
+  exit 2
+  ;;
+esac

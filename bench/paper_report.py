@@ -1,0 +1,240 @@
+#!/usr/bin/env python3
+"""Issue 18 items 5-8: the observables of the paper-2mm campaign, read from the results' HDF5 files.
+
+    bench/paper_report.py [--tool build/bench/dem_fields_observables] [--json OUT] FILE.h5...
+
+Prints markdown tables (docs/paper.md quotes them): one row per job, the seed mean and spread of each
+scene run at several seeds (the noise floor), the trajectories against x0, the depth dependence at
+x0 = -3 cm (through dem_fields_observables --depth, core/analysis's own integrator), the flowing
+layer at the wall per plane, and the band deformation. Every number is read from a file or computed
+here from its arrays; nothing is typed in.
+
+The band deformation has no number in the paper (it shows iso-compacity contours); ours are
+  shift  = poleward motion of the band's compacity-weighted mean x, final minus initial (m);
+  widen  = growth of its compacity-weighted standard deviation in x (m);
+  shear  = poleward x of the band's upper half minus its lower half (split at the weighted median z),
+           final minus initial (m): the tilt that the contours of shear30 show.
+"""
+import argparse
+import collections
+import json
+import math
+import statistics
+import subprocess
+
+import h5py
+import numpy as np
+
+DEPTH_X0 = -0.03
+DEPTH_HEIGHTS = [0.002, 0.006, 0.010, 0.014, 0.018]  # the paper's figure depth30
+
+
+def attr(group, name, default=math.nan):
+    v = group.attrs.get(name, default)
+    return v.item() if hasattr(v, "item") and np.ndim(v) == 0 else v
+
+
+def band_metrics(f):
+    """shift, widen, shear of /band (definitions in the module docstring); NaN when absent."""
+    if "band" not in f:
+        return dict(shift=math.nan, widen=math.nan, shear=math.nan, circulations=math.nan)
+    b = f["band"]
+    x, z = b["x"][:], b["z"][:]
+    sign = -1.0 if attr(b, "x_min") < 0 else 1.0  # poleward positive
+
+    def moments(c):
+        c = np.nan_to_num(np.asarray(c, dtype=float))
+        w = c.sum()
+        xm = (c.sum(axis=0) * x).sum() / w
+        sd = math.sqrt((c.sum(axis=0) * (x - xm) ** 2).sum() / w)
+        wz = np.cumsum(c.sum(axis=1)) / w  # rows are z
+        zmed = z[np.searchsorted(wz, 0.5)]
+        up, lo = c[z > zmed], c[z <= zmed]
+        xu = (up.sum(axis=0) * x).sum() / up.sum()
+        xl = (lo.sum(axis=0) * x).sum() / lo.sum()
+        return xm, sd, xu - xl
+
+    m0, s0, t0 = moments(b["initial_compacity"][:])
+    m1, s1, t1 = moments(b["compacity"][:])
+    return dict(shift=sign * (m1 - m0), widen=s1 - s0, shear=sign * (t1 - t0),
+                circulations=attr(b, "circulations"))
+
+
+def wall_thickness(f, plane):
+    """Flowing-layer thickness (surface - lower boundary) in the two outermost columns of the plane
+    where both are defined, mean of both sides (x < 0 and x > 0), and at the plane's centre."""
+    g = f["topography"][plane]
+    x, s, l = g["x"][:], g["surface_z"][:], g["lower_z"][:]
+    ok = np.isfinite(s) & np.isfinite(l)
+    if ok.sum() < 3:
+        return math.nan, math.nan
+    idx = np.flatnonzero(ok)
+    wall = 0.5 * ((s - l)[idx[0]] + (s - l)[idx[-1]])
+    centre = (s - l)[np.argmin(np.abs(x))]
+    return wall, centre
+
+
+def streamwise_wall_centre(f):
+    g = f["profiles/streamwise"]
+    x, v = g["x"][:], g["streamwise"][:]
+    idx = np.flatnonzero(np.isfinite(v))
+    if idx.size < 3:
+        return math.nan, math.nan
+    return 0.5 * (v[idx[0]] + v[idx[-1]]), v[np.argmin(np.abs(x))]
+
+
+def read(path, tool):
+    f = h5py.File(path, "r")
+    spec, summ, prov = f["spec"], f["summary"], f["provenance"]
+    t = f["trajectories"]
+    seeds_x = t["start"][:, 0]
+    disp, drift = t["displacement"][:], t["drift"][:]
+    row = dict(
+        path=path, job=attr(prov, "job_id", ""), commit=attr(prov, "git_commit", ""),
+        fidelity=attr(prov, "fidelity", ""), threads=attr(prov, "threads"),
+        fill=attr(spec, "fill"), roughness_mm=1e3 * attr(spec, "roughness"), seed=attr(spec, "seed"),
+        rpm=attr(spec, "rpm"), d_mm=1e3 * attr(spec, "d"),
+        particles=attr(summ, "particle_count"), wall_particles=attr(summ, "wall_particle_count"),
+        wall_time_s=attr(summ, "wall_time_s"), simulated_s=attr(summ, "simulated_time_s"),
+        psps=attr(summ, "particle_steps_per_second"), resumes=attr(prov, "resumes"),
+        angle_deg=attr(summ, "angle_of_repose_deg"), surface_m_s=attr(summ, "surface_speed_m_s"),
+        thickness_m=attr(summ, "flowing_layer_thickness_m"),
+        recirc_s=attr(summ, "recirculation_time_s"), recirc_se_s=attr(summ, "recirculation_time_se_s"),
+        behind_wall=attr(summ, "particles_behind_wall", 0),
+        traj={round(float(x0), 4): (float(a), float(b)) for x0, a, b in zip(seeds_x, disp, drift)},
+    )
+    for line in "abc":
+        g = f[f"profiles/wall_{line}"]
+        row[f"slip_{line}_extrap"] = attr(g, "slip_extrapolated_m_s")
+        row[f"slip_{line}_particles"] = attr(g, "slip_particles_m_s")
+    for plane in f["topography"]:
+        row[f"wall_thickness_{plane}"], row[f"centre_thickness_{plane}"] = wall_thickness(f, plane)
+    row["streamwise_wall"], row["streamwise_centre"] = streamwise_wall_centre(f)
+    fs = f["profiles/free_surface_equator"]
+    row["surface_profile"] = (fs["y"][:].tolist(), fs["z"][:].tolist())
+    row.update(band_metrics(f))
+    out = subprocess.run([tool, path, "--depth", str(DEPTH_X0), ",".join(map(str, DEPTH_HEIGHTS))],
+                         check=True, capture_output=True, text=True).stdout
+    row["depth"] = [(d["height_m"], d["displacement_m"], d["drift_m"])
+                    for d in json.loads(out)["depth_trajectories"]]
+    return row
+
+
+def mm(v):
+    return "nan" if v is None or not math.isfinite(v) else f"{1e3 * v:.2f}"
+
+
+def num(v, fmt=".3f"):
+    return "nan" if v is None or not math.isfinite(v) else format(v, fmt)
+
+
+def wall_name(r):
+    return "smooth" if r["roughness_mm"] == 0 else f"rough {r['roughness_mm']:g} mm"
+
+
+def mean_sd(values):
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    if not v:
+        return math.nan, math.nan
+    return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else math.nan)
+
+
+def pm(values, scale=1.0, fmt=".3f"):
+    m, s = mean_sd(values)
+    return f"{format(scale * m, fmt)} +- {format(scale * s, fmt)}" if math.isfinite(s) else \
+        format(scale * m, fmt)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="+")
+    ap.add_argument("--tool", default="build/bench/dem_fields_observables")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    rows = sorted((read(p, args.tool) for p in args.files),
+                  key=lambda r: (r["fidelity"], r["fill"], r["roughness_mm"], r["seed"]))
+
+    print("## Jobs\n")
+    print("| fill | wall | seed | preset | particles | angle (deg) | surface (m/s) | recirc (s) "
+          "| disp x0=-3cm (mm) | drift x0=-3cm (mm) | slip c extrap / particles (m/s) "
+          "| band shift / widen / shear (mm) | wall time (s) | M p-steps/s | commit |")
+    print("| " + " | ".join(["---"] * 15) + " |")
+    for r in rows:
+        d, dr = r["traj"].get(DEPTH_X0, (math.nan, math.nan))
+        print(f"| {r['fill']:g} | {wall_name(r)} | {r['seed']} | {r['fidelity']} | {r['particles']} "
+              f"| {num(r['angle_deg'], '.2f')} | {num(r['surface_m_s'])} "
+              f"| {num(r['recirc_s'])} +- {num(r['recirc_se_s'])} | {mm(d)} | {mm(dr)} "
+              f"| {num(r['slip_c_extrap'])} / {num(r['slip_c_particles'])} "
+              f"| {mm(r['shift'])} / {mm(r['widen'])} / {mm(r['shear'])} "
+              f"| {num(r['wall_time_s'], '.0f')} | {num(r['psps'] / 1e6, '.1f')} | {r['commit'][:7]} |")
+
+    groups = collections.defaultdict(list)
+    for r in rows:
+        groups[(r["fidelity"], r["fill"], r["roughness_mm"])].append(r)
+    print("\n## Scenes: seed mean +- seed-to-seed SD (the noise floor); one value = one seed\n")
+    print("| preset | fill | wall | seeds | angle (deg) | surface (m/s) | recirc (s) | disp -3cm (mm) "
+          "| drift -3cm (mm) | slip a / b / c extrap (m/s) | slip c particles (m/s) "
+          "| band shift (mm) | band shear (mm) | wall thickness y=-0.035 / 0 / +0.035 (mm) "
+          "| streamwise wall / centre (m/s) |")
+    print("| " + " | ".join(["---"] * 15) + " |")
+    for (fid, fill, rough), g in sorted(groups.items()):
+        col = lambda k: [r[k] for r in g]  # noqa: E731
+        disp = [r["traj"].get(DEPTH_X0, (math.nan,) * 2)[0] for r in g]
+        drift = [r["traj"].get(DEPTH_X0, (math.nan,) * 2)[1] for r in g]
+        thick = " / ".join(pm(col(f"wall_thickness_{p}"), 1e3, ".1f")
+                           for p in ("y_-0.035", "y_0", "y_0.035"))
+        slips = " / ".join(pm(col(f"slip_{c}_extrap")) for c in "abc")
+        print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {','.join(str(r['seed']) for r in g)} "
+              f"| {pm(col('angle_deg'), 1, '.2f')} | {pm(col('surface_m_s'))} | {pm(col('recirc_s'))} "
+              f"| {pm(disp, 1e3, '.2f')} | {pm(drift, 1e3, '.2f')} | {slips} "
+              f"| {pm(col('slip_c_particles'))} | {pm(col('shift'), 1e3, '.2f')} "
+              f"| {pm(col('shear'), 1e3, '.2f')} | {thick} "
+              f"| {pm(col('streamwise_wall'))} / {pm(col('streamwise_centre'))} |")
+
+    print("\n## Trajectories against the seed's x0 (displacement / drift, mm; seed mean)\n")
+    xs = sorted({x for r in rows for x in r["traj"]})
+    print("| preset | fill | wall | seeds | " + " | ".join(f"x0 = {100 * x:g} cm" for x in xs) + " |")
+    print("| " + " | ".join(["---"] * (4 + len(xs))) + " |")
+    for (fid, fill, rough), g in sorted(groups.items()):
+        cells = []
+        for x in xs:
+            dsp = mean_sd([r["traj"].get(x, (math.nan,) * 2)[0] for r in g])[0]
+            drf = mean_sd([r["traj"].get(x, (math.nan,) * 2)[1] for r in g])[0]
+            cells.append(f"{mm(dsp)} / {mm(drf)}")
+        print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {len(g)} | " + " | ".join(cells) + " |")
+
+    print(f"\n## Depth: trajectories from x0 = {100 * DEPTH_X0:g} cm at heights above the wall "
+          "(displacement / drift, mm; seed mean)\n")
+    print("| preset | fill | wall | seeds | " +
+          " | ".join(f"h = {1e3 * h:g} mm" for h in DEPTH_HEIGHTS) + " | drift surface - deepest |")
+    print("| " + " | ".join(["---"] * (5 + len(DEPTH_HEIGHTS))) + " |")
+    for (fid, fill, rough), g in sorted(groups.items()):
+        cells = []
+        for i in range(len(DEPTH_HEIGHTS)):
+            dsp = mean_sd([r["depth"][i][1] for r in g])[0]
+            drf = mean_sd([r["depth"][i][2] for r in g])[0]
+            cells.append(f"{mm(dsp)} / {mm(drf)}")
+        diff = mean_sd([r["depth"][0][2] - r["depth"][-1][2] for r in g])[0]
+        print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {len(g)} | " + " | ".join(cells) +
+              f" | {mm(diff)} |")
+
+    print("\n## Free surface at the equator: rms difference from the smooth wall's profile (mm)\n")
+    print("| preset | fill | wall | rms vs smooth (mm) | points |")
+    print("| --- | --- | --- | --- | --- |")
+    for (fid, fill, rough), g in sorted(groups.items()):
+        ref = groups.get((fid, fill, 0.0))
+        if not ref or rough == 0:
+            continue
+        z0 = np.nanmean([np.array(r["surface_profile"][1]) for r in ref], axis=0)
+        z1 = np.nanmean([np.array(r["surface_profile"][1]) for r in g], axis=0)
+        ok = np.isfinite(z0) & np.isfinite(z1)
+        rms = math.sqrt(np.mean((z1[ok] - z0[ok]) ** 2)) if ok.any() else math.nan
+        print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {mm(rms)} | {int(ok.sum())} |")
+
+    if args.json:
+        with open(args.json, "w") as out:
+            json.dump(rows, out, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    main()
