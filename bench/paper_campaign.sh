@@ -31,11 +31,11 @@ ctl() { "$demctl" --server "$server" "$@"; }
 sweeps() {
   local common="--d 2mm --rpm 15 --fidelity fast --threads $threads"
   cat <<EOF
-p2-main-s1 $common --fill 0.3 --roughness 0,2mm --seed 1
 p2-main-s2 $common --fill 0.3 --roughness 0,2mm --seed 2
+p2-main-s3 $common --fill 0.3 --roughness 0,2mm --seed 3
+p2-main-s1 $common --fill 0.3 --roughness 0,2mm --seed 1
 p2-roughness-s1 $common --fill 0.3 --roughness 0.5mm,1mm,3mm,4mm,6mm --seed 1
 p2-fill-s1 $common --fill 0.2,0.5 --roughness 0,2mm --seed 1
-p2-main-s3 $common --fill 0.3 --roughness 0,2mm --seed 3
 p2-control-balanced --d 2mm --rpm 15 --fidelity balanced --threads $threads --fill 0.3 --roughness 0 --seed 1
 p1-main-s1 --d 1mm --rpm 15 --fidelity fast --threads $threads --fill 0.3 --roughness 0,1mm --seed 1
 p2-control-reference --d 2mm --rpm 15 --fidelity reference --threads $threads --fill 0.3 --roughness 0 --seed 1

@@ -13,7 +13,7 @@ ThreadTeam::ThreadTeam(int threads) : size_(threads) {
 
 ThreadTeam::~ThreadTeam() {
   if (workers_.empty()) return;
-  stop_ = true;
+  stop_.store(true, std::memory_order_relaxed);  // published by the epoch's release
   uint32_t e = epoch_.load(std::memory_order_relaxed) + 1;
   PublishFlag(epoch_, e == 0 ? 1 : e);  // the workers see stop_ and return
   for (std::thread& w : workers_) w.join();
@@ -50,7 +50,7 @@ void ThreadTeam::WorkerLoop() {
   uint32_t seen = 0;
   while (true) {
     seen = AwaitChange(epoch_, seen);
-    if (stop_) return;
+    if (stop_.load(std::memory_order_relaxed)) return;
     RunShares(seen);
   }
 }

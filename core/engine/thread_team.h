@@ -62,7 +62,9 @@ class ThreadTeam {
   alignas(64) std::atomic<uint32_t> epoch_{0};
   void* ctx_ = nullptr;
   Fn fn_ = nullptr;
-  bool stop_ = false;
+  // Set before the last epoch, which makes the workers return. Atomic: a worker late for the last
+  // task may read it while the destructor writes it.
+  std::atomic<bool> stop_{false};
   alignas(64) std::atomic<uint64_t> claims_{0};
   alignas(64) std::atomic<uint32_t> finished_{0};  // shares finished, over all tasks (wraps)
   std::vector<std::thread> workers_;

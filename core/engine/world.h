@@ -149,10 +149,14 @@ class World {
     std::unique_ptr<ThreadTeam> team;
     TeamSlot() = default;
     TeamSlot(const TeamSlot&) {}
-    TeamSlot& operator=(const TeamSlot&) { return *this; }
+    TeamSlot& operator=(const TeamSlot&) {
+      team.reset();  // the assigned World may have another thread count
+      return *this;
+    }
   };
   ThreadTeam& team() {
-    if (!team_.team) team_.team = std::make_unique<ThreadTeam>(config_.threads);
+    if (!team_.team || team_.team->size() != config_.threads)
+      team_.team = std::make_unique<ThreadTeam>(config_.threads);
     return *team_.team;
   }
 

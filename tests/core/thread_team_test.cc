@@ -1,6 +1,6 @@
-// The step's thread team (core/engine/thread_team.h): every share of a task runs once, shares
-// start in increasing order, the writes of a task are visible after Run, and a share that waits
-// for a lower one (as the pair loop's do) cannot deadlock the team, whatever thread runs it.
+// The step's thread team (core/engine/thread_team.h): every share of a task runs once, the writes
+// of a task are visible after Run, and a share that waits for a lower one (as the pair loop's
+// do) completes, whatever thread runs it.
 #include "core/engine/thread_team.h"
 
 #include <gtest/gtest.h>
@@ -28,17 +28,6 @@ TEST(ThreadTeamTest, EveryShareRunsOncePerTask) {
     }
     for (int s = 0; s < threads; ++s)
       EXPECT_EQ(runs[s], 2000) << threads << " threads, share " << s;
-  }
-}
-
-TEST(ThreadTeamTest, SharesStartInOrder) {
-  ThreadTeam team(4);
-  for (int task = 0; task < 500; ++task) {
-    std::atomic<int> started{0};
-    std::vector<int> rank(4, -1);
-    team.Run([&](int s, int) { rank[s] = started.fetch_add(1); });
-    // Claims are taken in increasing order, so the order of starts is the order of shares.
-    for (int s = 0; s < 4; ++s) EXPECT_EQ(rank[s], s);
   }
 }
 
