@@ -8,9 +8,15 @@
 #                                          resubmitted spec would queue a second run)
 #   bench/paper_campaign.sh status [DIR]   the jobs, their state and progress
 #   bench/paper_campaign.sh fetch  [DIR]   fetch every SUCCEEDED result to DIR/results/<sweep>/
+#   bench/paper_campaign.sh record [DIR]   fetch, then save each result's row of observables to
+#                                          bench/paper/rows/ (committed) and print the report of
+#                                          every saved row to DIR/report.md
 #   bench/paper_campaign.sh stop   [DIR]   SIGTERM: running jobs checkpoint, demd exits
 #
-# DIR defaults to /work/campaign (outside the clone, so that it survives a fresh checkout). Env:
+# DIR defaults to /work/campaign, outside the clone. On a server that keeps its disk, a job longer
+# than a session resumes from DIR's checkpoints. Where only the repository survives a session (our
+# workplace: 2026-12-24's session found /work/campaign gone), a job must finish inside the session
+# that runs it, and `record` is what keeps its numbers: commit bench/paper/rows/. Env:
 # DEMD, DEMCTL (default build/), WORKERS (2), THREADS (threads per job, 1), PORT (50561).
 # Threads per job are fixed so that a resumed job gives the same arrays as an unbroken one.
 set -euo pipefail
@@ -78,11 +84,19 @@ for j in json.load(sys.stdin).get("jobs", []):
     ctl fetch "$id" -o "$out" && echo "fetched $label/$id"
   done
   ;;
+record)
+  "$0" fetch "$dir"
+  shopt -s nullglob
+  files=("$dir"/results/*/*.h5)
+  /usr/bin/python3 "$root/bench/paper_report.py" --tool "$root/build/bench/dem_fields_observables" \
+    --save-rows "$root/bench/paper/rows" --rows "$root/bench/paper/rows" "${files[@]}" > "$dir/report.md"
+  echo "rows in bench/paper/rows ($(ls "$root/bench/paper/rows" | wc -l)); report in $dir/report.md"
+  ;;
 stop)
   [ -f "$dir/demd.pid" ] && kill -TERM "$(cat "$dir/demd.pid")" && echo "demd told to checkpoint and stop"
   ;;
 *)
-  echo "usage: $0 start|status|fetch|stop [DIR]" >&2
+  echo "usage: $0 start|status|fetch|record|stop [DIR]" >&2
   exit 2
   ;;
 esac

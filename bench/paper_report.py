@@ -1,13 +1,20 @@
 #!/usr/bin/env python3
 """Issue 18 items 5-8: the observables of the paper-2mm campaign, read from the results' HDF5 files.
 
-    bench/paper_report.py [--tool build/bench/dem_fields_observables] [--json OUT] FILE.h5...
+    bench/paper_report.py [--tool build/bench/dem_fields_observables] [--json OUT]
+                          [--rows DIR] [--save-rows DIR] [FILE.h5...]
 
 Prints markdown tables (docs/paper.md quotes them): one row per job, the seed mean and spread of each
 scene run at several seeds (the noise floor), the trajectories against x0, the depth dependence at
 x0 = -3 cm (through dem_fields_observables --depth, core/analysis's own integrator), the flowing
 layer at the wall per plane, and the band deformation. Every number is read from a file or computed
 here from its arrays; nothing is typed in.
+
+A result file holds megabytes; the row this script reads from it (every number below) holds a few
+kilobytes. --save-rows DIR writes one row per job to DIR/<preset>-d<d>-f<fill>-r<roughness>-s<seed>.json
+and --rows DIR reads such rows back, so that seeds run in different sessions, on machines that keep
+nothing but the repository (bench/paper/rows/ is committed), still make one noise floor. A result
+file wins over a saved row of the same scene and seed.
 
 The band deformation has no number in the paper (it shows iso-compacity contours); ours are
   shift  = poleward motion of the band's compacity-weighted mean x, final minus initial (m);
@@ -19,6 +26,7 @@ import argparse
 import collections
 import json
 import math
+import os
 import statistics
 import subprocess
 
@@ -120,6 +128,28 @@ def read(path, tool):
     return row
 
 
+def row_key(r):
+    return (r["fidelity"], round(r["d_mm"], 3), round(r["fill"], 3), round(r["roughness_mm"], 3),
+            int(r["seed"]))
+
+
+def row_name(r):
+    fid, d, fill, rough, seed = row_key(r)
+    return f"{fid.lower()}-d{d:g}-f{fill:g}-r{rough:g}-s{seed}.json"
+
+
+def load_rows(directory):
+    rows = []
+    for name in sorted(os.listdir(directory)):
+        if name.endswith(".json"):
+            with open(os.path.join(directory, name)) as f:
+                r = json.load(f)
+            # JSON keys are strings and tuples lists; restore what read() makes.
+            r["traj"] = {float(k): tuple(v) for k, v in r["traj"].items()}
+            rows.append(r)
+    return rows
+
+
 def mm(v):
     return "nan" if v is None or not math.isfinite(v) else f"{1e3 * v:.2f}"
 
@@ -147,11 +177,23 @@ def pm(values, scale=1.0, fmt=".3f"):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("files", nargs="+")
+    ap.add_argument("files", nargs="*")
     ap.add_argument("--tool", default="build/bench/dem_fields_observables")
     ap.add_argument("--json")
+    ap.add_argument("--rows", help="read saved rows (one JSON per job) from this directory")
+    ap.add_argument("--save-rows", help="write each result file's row to this directory")
     args = ap.parse_args()
-    rows = sorted((read(p, args.tool) for p in args.files),
+    fresh = [read(p, args.tool) for p in args.files]
+    if args.save_rows:
+        os.makedirs(args.save_rows, exist_ok=True)
+        for r in fresh:
+            with open(os.path.join(args.save_rows, row_name(r)), "w") as out:
+                json.dump(dict(r, path=os.path.basename(r["path"])), out, indent=1, default=float)
+    by_key = {row_key(r): r for r in (load_rows(args.rows) if args.rows else [])}
+    by_key.update({row_key(r): r for r in fresh})
+    if not by_key:
+        ap.error("no rows: give result files or --rows")
+    rows = sorted(by_key.values(),
                   key=lambda r: (r["fidelity"], r["fill"], r["roughness_mm"], r["seed"]))
 
     print("## Jobs\n")
