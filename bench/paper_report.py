@@ -29,6 +29,7 @@ import math
 import os
 import statistics
 import subprocess
+import warnings
 
 import h5py
 import numpy as np
@@ -66,6 +67,23 @@ def band_metrics(f):
     m1, s1, t1 = moments(b["compacity"][:])
     return dict(shift=sign * (m1 - m0), widen=s1 - s0, shear=sign * (t1 - t0),
                 circulations=attr(b, "circulations"))
+
+
+PATH_POINTS = 120  # a saved path's points: enough for a closest-point distance of 0.1 mm
+
+
+def subsample(path):
+    """PATH_POINTS points of a (points, 3) path, evenly spaced by index, the end kept."""
+    idx = np.unique(np.linspace(0, len(path) - 1, PATH_POINTS).round().astype(int))
+    return np.asarray(path)[idx]
+
+
+def path_distance(a, b, axes):
+    """Mean closest-point distance between two paths in the plane of `axes` (both directions
+    averaged): how far apart they look in that view, whatever the speed along them."""
+    a, b = np.asarray(a)[:, axes], np.asarray(b)[:, axes]
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    return 0.5 * (d.min(axis=1).mean() + d.min(axis=0).mean())
 
 
 def wall_thickness(f, plane):
@@ -110,6 +128,8 @@ def read(path, tool):
         recirc_s=attr(summ, "recirculation_time_s"), recirc_se_s=attr(summ, "recirculation_time_se_s"),
         behind_wall=attr(summ, "particles_behind_wall", 0),
         traj={round(float(x0), 4): (float(a), float(b)) for x0, a, b in zip(seeds_x, disp, drift)},
+        paths={str(round(float(x0), 4)): subsample(t["path"][i, :n]).round(7).tolist()
+               for i, (x0, n) in enumerate(zip(seeds_x, t["length"][:]))},
     )
     for line in "abc":
         g = f[f"profiles/wall_{line}"]
@@ -176,6 +196,7 @@ def pm(values, scale=1.0, fmt=".3f"):
 
 
 def main():
+    warnings.filterwarnings("ignore", "Mean of empty slice")  # columns without a surface point
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("files", nargs="*")
     ap.add_argument("--tool", default="build/bench/dem_fields_observables")
@@ -259,6 +280,26 @@ def main():
         diff = mean_sd([r["depth"][0][2] - r["depth"][-1][2] for r in g])[0]
         print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {len(g)} | " + " | ".join(cells) +
               f" | {mm(diff)} |")
+
+    print("\n## Paths of smooth against rough walls, side view (y, z) and top view (x, y): mean "
+          "closest-point distance (mm), lowest seed of each scene\n")
+    print("| preset | fill | wall | " + " | ".join(f"x0 = {100 * x:g} cm side / top" for x in xs) + " |")
+    print("| " + " | ".join(["---"] * (3 + len(xs))) + " |")
+    for (fid, fill, rough), g in sorted(groups.items()):
+        ref = groups.get((fid, fill, 0.0))
+        if not ref or rough == 0 or "paths" not in g[0] or "paths" not in ref[0]:
+            continue
+        a = min(ref, key=lambda r: r["seed"])["paths"]
+        b = min(g, key=lambda r: r["seed"])["paths"]
+        cells = []
+        for x in xs:
+            k = str(round(x, 4))
+            if k in a and k in b:
+                cells.append(f"{mm(path_distance(a[k], b[k], [1, 2]))} / "
+                             f"{mm(path_distance(a[k], b[k], [0, 1]))}")
+            else:
+                cells.append("-")
+        print(f"| {fid} | {fill:g} | {wall_name(g[0])} | " + " | ".join(cells) + " |")
 
     print("\n## Free surface at the equator: rms difference from the smooth wall's profile (mm)\n")
     print("| preset | fill | wall | rms vs smooth (mm) | points |")
