@@ -10,7 +10,9 @@
 #   bench/paper_campaign.sh fetch  [DIR]   fetch every SUCCEEDED result to DIR/results/<sweep>/
 #   bench/paper_campaign.sh record [DIR]   fetch, then save each result's row of observables to
 #                                          bench/paper/rows/ (committed) and print the report of
-#                                          every saved row to DIR/report.md
+#                                          every saved row to DIR/report.md; a sweep whose jobs
+#                                          all succeeded goes into bench/paper/recorded, which
+#                                          start skips
 #   bench/paper_campaign.sh stop   [DIR]   SIGTERM: running jobs checkpoint, demd exits
 #
 # DIR defaults to /work/campaign, outside the clone. On a server that keeps its disk, a job longer
@@ -28,10 +30,14 @@ workers=${WORKERS:-2}
 threads=${THREADS:-1}
 demctl=${DEMCTL:-$root/build/client/demctl}
 server=127.0.0.1:$port
+recorded=$root/bench/paper/recorded  # sweeps whose every job's row is in bench/paper/rows
 ctl() { "$demctl" --server "$server" "$@"; }
 
 # The campaign, in priority order (the queue is first in, first out). Each line: LABEL then demctl
-# sweep flags. The preset is fast (docs/paper.md justifies it with the control sweeps); 15 rpm and
+# sweep flags; one scene pair or one scene per label, so that a session that finishes only part of
+# the list records whole labels. Cheap before dear: a 20% bed costs 0.6 of a 30% job, a 50% one 2x,
+# the 0.5 mm wall (257,795 spheres) 1.1-3x (RESULTS "The rough wall holds"), the balanced control 5x, a paper-1mm job 12x, the
+# reference control 25x (the jobs' own `estimated_particle_steps`). The preset is fast (docs/paper.md justifies it with the control sweeps); 15 rpm and
 # the defaults of the protocol otherwise (docs/protocol.md). p2-*: paper-2mm; p1-*: paper-1mm
 # (issue 18 item 9, about 4.7 h per job on one thread).
 sweeps() {
@@ -40,8 +46,13 @@ sweeps() {
 p2-main-s2 $common --fill 0.3 --roughness 0,2mm --seed 2
 p2-main-s3 $common --fill 0.3 --roughness 0,2mm --seed 3
 p2-main-s1 $common --fill 0.3 --roughness 0,2mm --seed 1
-p2-roughness-s1 $common --fill 0.3 --roughness 0.5mm,1mm,3mm,4mm,6mm --seed 1
-p2-fill-s1 $common --fill 0.2,0.5 --roughness 0,2mm --seed 1
+p2-fill20-s1 $common --fill 0.2 --roughness 0,2mm --seed 1
+p2-r1-s1 $common --fill 0.3 --roughness 1mm --seed 1
+p2-r4-s1 $common --fill 0.3 --roughness 4mm --seed 1
+p2-r3-s1 $common --fill 0.3 --roughness 3mm --seed 1
+p2-r6-s1 $common --fill 0.3 --roughness 6mm --seed 1
+p2-fill50-s1 $common --fill 0.5 --roughness 0,2mm --seed 1
+p2-r05-s1 $common --fill 0.3 --roughness 0.5mm --seed 1
 p2-control-balanced --d 2mm --rpm 15 --fidelity balanced --threads $threads --fill 0.3 --roughness 0 --seed 1
 p1-main-s1 --d 1mm --rpm 15 --fidelity fast --threads $threads --fill 0.3 --roughness 0,1mm --seed 1
 p2-control-reference --d 2mm --rpm 15 --fidelity reference --threads $threads --fill 0.3 --roughness 0 --seed 1
@@ -60,6 +71,10 @@ start)
     for _ in $(seq 50); do ctl list --limit 1 > /dev/null 2>&1 && break; sleep 0.2; done
   fi
   sweeps | while read -r label flags; do
+    if grep -qx "$label" "$recorded" 2> /dev/null; then
+      echo "recorded in an earlier session: $label"
+      continue
+    fi
     if ctl list --limit 1 --sweep "$label" --json | grep -q "\"id\""; then
       echo "already queued: $label"
       continue
@@ -90,6 +105,19 @@ record)
   files=("$dir"/results/*/*.h5)
   /usr/bin/python3 "$root/bench/paper_report.py" --tool "$root/build/bench/dem_fields_observables" \
     --save-rows "$root/bench/paper/rows" --rows "$root/bench/paper/rows" "${files[@]}" > "$dir/report.md"
+  # A sweep is recorded once all of its jobs have succeeded (and so have rows): the next session's
+  # start skips it.
+  {
+    ctl list --limit 0 --json | /usr/bin/python3 -c '
+import collections, json, sys
+state = collections.defaultdict(set)
+for j in json.load(sys.stdin).get("jobs", []):
+    state[j.get("sweep") or ""].add(j.get("state"))
+print("\n".join(s for s, st in state.items() if s and st == {"JOB_STATE_SUCCEEDED"}))
+'
+    cat "$recorded" 2> /dev/null || true
+  } | sort -u > "$recorded.new"
+  mv "$recorded.new" "$recorded"
   echo "rows in bench/paper/rows ($(ls "$root/bench/paper/rows" | wc -l)); report in $dir/report.md"
   ;;
 stop)
