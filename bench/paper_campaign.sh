@@ -35,11 +35,12 @@ ctl() { "$demctl" --server "$server" "$@"; }
 
 # The campaign, in priority order (the queue is first in, first out). Each line: LABEL then demctl
 # sweep flags; one scene pair or one scene per label, so that a session that finishes only part of
-# the list records whole labels. Cheap before dear: a 20% bed costs 0.6 of a 30% job, a 50% one 2x,
-# the 0.5 mm wall (257,795 spheres) 1.1-3x (RESULTS "The rough wall holds"), the balanced control 5x, a paper-1mm job 12x, the
-# reference control 25x (the jobs' own `estimated_particle_steps`). The preset is fast (docs/paper.md justifies it with the control sweeps); 15 rpm and
+# the list records whole labels. Cheap before dear (the jobs' `estimated_particle_steps`, against a
+# 30% job): a 20% bed 0.6, a 50% one 2, the 0.5 mm wall (257,795 spheres) 1.1-3 in wall time
+# (RESULTS "The rough wall holds"), the balanced control 5, a paper-1mm job 12, the reference
+# control 25. The preset is fast (docs/paper.md justifies it with the control sweeps); 15 rpm and
 # the defaults of the protocol otherwise (docs/protocol.md). p2-*: paper-2mm; p1-*: paper-1mm
-# (issue 18 item 9, about 4.7 h per job on one thread).
+# (issue 18 item 9).
 sweeps() {
   local common="--d 2mm --rpm 15 --fidelity fast --threads $threads"
   cat <<EOF
