@@ -76,7 +76,10 @@ start)
       echo "recorded in an earlier session: $label"
       continue
     fi
-    if ctl list --limit 1 --sweep "$label" --json | grep -q "\"id\""; then
+    # A label counts as queued while one of its jobs is queued, running or done; cancelled and
+    # failed jobs do not hold it.
+    if ctl list --limit 0 --sweep "$label" --json |
+      grep -q '"JOB_STATE_\(QUEUED\|RUNNING\|SUCCEEDED\)"'; then
       echo "already queued: $label"
       continue
     fi
