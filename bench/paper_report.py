@@ -2,7 +2,7 @@
 """Issue 18 items 5-8: the observables of the paper-2mm campaign, read from the results' HDF5 files.
 
     bench/paper_report.py [--tool build/bench/dem_fields_observables] [--json OUT]
-                          [--rows DIR] [--save-rows DIR] [FILE.h5...]
+                          [--rows DIR] [--save-rows DIR] [--into FILE.md] [FILE.h5...]
 
 Prints markdown tables (docs/paper.md quotes them): one row per job, the seed mean and spread of each
 scene run at several seeds (the noise floor), the trajectories against x0, the depth dependence at
@@ -14,7 +14,9 @@ A result file holds megabytes; the row this script reads from it (every number b
 kilobytes. --save-rows DIR writes one row per job to DIR/<preset>-d<d>-f<fill>-r<roughness>-s<seed>.json
 and --rows DIR reads such rows back, so that seeds run in different sessions, on machines that keep
 nothing but the repository (bench/paper/rows/ is committed), still make one noise floor. A result
-file wins over a saved row of the same scene and seed.
+file wins over a saved row of the same scene and seed. --into FILE.md also writes the tables
+between the lines `<!-- paper_report begin -->` and `<!-- paper_report end -->` of FILE.md
+(docs/paper.md), a level below its sections.
 
 The band deformation has no number in the paper (it shows iso-compacity contours); ours are
   shift  = poleward motion of the band's compacity-weighted mean x, final minus initial (m);
@@ -24,6 +26,8 @@ The band deformation has no number in the paper (it shows iso-compacity contours
 """
 import argparse
 import collections
+import contextlib
+import io
 import json
 import math
 import os
@@ -195,6 +199,16 @@ def pm(values, scale=1.0, fmt=".3f"):
         format(scale * m, fmt)
 
 
+def paste(path, text):
+    begin, end = "<!-- paper_report begin -->", "<!-- paper_report end -->"
+    with open(path) as f:
+        doc = f.read()
+    a, b = doc.index(begin) + len(begin), doc.index(end)
+    body = ("\n" + text.strip("\n")).replace("\n## ", "\n### ")
+    with open(path, "w") as f:
+        f.write(doc[:a] + body + "\n" + doc[b:])
+
+
 def main():
     warnings.filterwarnings("ignore", "Mean of empty slice")  # columns without a surface point
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -203,6 +217,7 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--rows", help="read saved rows (one JSON per job) from this directory")
     ap.add_argument("--save-rows", help="write each result file's row to this directory")
+    ap.add_argument("--into", help="markdown file whose paper_report block gets the tables")
     args = ap.parse_args()
     fresh = [read(p, args.tool) for p in args.files]
     if args.save_rows:
@@ -216,7 +231,19 @@ def main():
         ap.error("no rows: give result files or --rows")
     rows = sorted(by_key.values(),
                   key=lambda r: (r["fidelity"], r["fill"], r["roughness_mm"], r["seed"]))
+    if args.into:
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            print_tables(rows)
+        paste(args.into, buf.getvalue())
+    print_tables(rows)
+    if args.json:
+        with open(args.json, "w") as out:
+            json.dump(rows, out, indent=1, default=float)
 
+
+def print_tables(rows):
+    """The markdown tables of the module docstring, to stdout."""
     print("## Jobs\n")
     print("| fill | wall | seed | preset | particles | angle (deg) | surface (m/s) | recirc (s) "
           "| disp x0=-3cm (mm) | drift x0=-3cm (mm) | slip c extrap / particles (m/s) "
@@ -237,9 +264,9 @@ def main():
     print("\n## Scenes: seed mean +- seed-to-seed SD (the noise floor); one value = one seed\n")
     print("| preset | fill | wall | seeds | angle (deg) | surface (m/s) | recirc (s) | disp -3cm (mm) "
           "| drift -3cm (mm) | slip a / b / c extrap (m/s) | slip c particles (m/s) "
-          "| band shift (mm) | band shear (mm) | wall thickness y=-0.035 / 0 / +0.035 (mm) "
+          "| band shift (mm) | band widen (mm) | band shear (mm) | wall thickness y=-0.035 / 0 / +0.035 (mm) "
           "| streamwise wall / centre (m/s) |")
-    print("| " + " | ".join(["---"] * 15) + " |")
+    print("| " + " | ".join(["---"] * 16) + " |")
     for (fid, fill, rough), g in sorted(groups.items()):
         col = lambda k: [r[k] for r in g]  # noqa: E731
         disp = [r["traj"].get(DEPTH_X0, (math.nan,) * 2)[0] for r in g]
@@ -251,7 +278,7 @@ def main():
               f"| {pm(col('angle_deg'), 1, '.2f')} | {pm(col('surface_m_s'))} | {pm(col('recirc_s'))} "
               f"| {pm(disp, 1e3, '.2f')} | {pm(drift, 1e3, '.2f')} | {slips} "
               f"| {pm(col('slip_c_particles'))} | {pm(col('shift'), 1e3, '.2f')} "
-              f"| {pm(col('shear'), 1e3, '.2f')} | {thick} "
+              f"| {pm(col('widen'), 1e3, '.2f')} | {pm(col('shear'), 1e3, '.2f')} | {thick} "
               f"| {pm(col('streamwise_wall'))} / {pm(col('streamwise_centre'))} |")
 
     print("\n## Trajectories against the seed's x0 (displacement / drift, mm; seed mean)\n")
@@ -277,9 +304,9 @@ def main():
             dsp = mean_sd([r["depth"][i][1] for r in g])[0]
             drf = mean_sd([r["depth"][i][2] for r in g])[0]
             cells.append(f"{mm(dsp)} / {mm(drf)}")
-        diff = mean_sd([r["depth"][0][2] - r["depth"][-1][2] for r in g])[0]
+        diff = pm([r["depth"][0][2] - r["depth"][-1][2] for r in g], 1e3, ".2f")
         print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {len(g)} | " + " | ".join(cells) +
-              f" | {mm(diff)} |")
+              f" | {diff} |")
 
     print("\n## Paths of smooth against rough walls, side view (y, z) and top view (x, y): mean "
           "closest-point distance (mm), lowest seed of each scene\n")
@@ -313,10 +340,6 @@ def main():
         ok = np.isfinite(z0) & np.isfinite(z1)
         rms = math.sqrt(np.mean((z1[ok] - z0[ok]) ** 2)) if ok.any() else math.nan
         print(f"| {fid} | {fill:g} | {wall_name(g[0])} | {mm(rms)} | {int(ok.sum())} |")
-
-    if args.json:
-        with open(args.json, "w") as out:
-            json.dump(rows, out, indent=1, default=float)
 
 
 if __name__ == "__main__":
