@@ -56,8 +56,20 @@ wait_state() {  # id state seconds
 }
 
 small=(--fill 0.05 --d 8mm --rpm 60 --settle-time 50ms --warmup-revolutions 0 --threads 1)
+# The long job must still run when the checkpoint signal comes, 30 s after it starts, on a machine of
+# any speed (a fixed 20 revolutions ended in 23 s on an AVX-512 host): time 2 revolutions of the
+# same scene here and size it for about 75 s of compute. A busy host during this timing shortens the
+# job by the same factor: it still runs past the signal unless this timing ran 2.5x slow.
+echo '{"fill":0.05,"rpm":60,"d":0.008,"warmupRevolutions":0,"sampleRevolutions":2,"seed":"3","settleTime":0.05,"threads":1}' \
+  >"$tmp/calibrate.json"
+t0=$(date +%s.%N)
+"$demd" run --spec "$tmp/calibrate.json" --out "$tmp/calibrate.h5" >"$tmp/calibrate.log" 2>&1 ||
+  fail "calibration run: $(tail -3 "$tmp/calibrate.log")"
+took=$($py -c "print(round($(date +%s.%N) - $t0, 2))")
+long_revs=$($py -c "import math; print(min(400, max(20, math.ceil(75 / ($took / 2)))))")
+echo "long job: $long_revs revolutions (2 took $took s here)"
 mapfile -t sweep < <("$demctl" sweep "${small[@]}" --sample-revolutions 0.02 --seed 1,2 | cut -d' ' -f1)
-long=$("$demctl" submit "${small[@]}" --sample-revolutions 20 --seed 3)
+long=$("$demctl" submit "${small[@]}" --sample-revolutions "$long_revs" --seed 3)
 doomed=$("$demctl" submit "${small[@]}" --sample-revolutions 30 --seed 4)
 [[ ${#sweep[@]} == 2 ]] || fail "sweep queued ${#sweep[@]} jobs, not 2"
 
@@ -116,7 +128,7 @@ wait_state "$victim" JOB_STATE_RUNNING 120 || fail "job $victim not run again af
 "$demctl" cancel "$victim" >/dev/null
 pass "node down: job $victim NODE_FAIL, counted as a crash, resubmitted and running again"
 rc=0
-"$demctl" wait --timeout 480 "$long" >/dev/null 2>&1 || rc=$?
+"$demctl" wait --timeout 600 "$long" >/dev/null 2>&1 || rc=$?
 [[ $rc == 0 ]] || fail "long job $long: exit $rc, $(field "$long" state): $(field "$long" message)"
 resumes=$(field "$long" resumes)
 [[ ${resumes:-0} -ge 1 ]] || fail "long job $long was never stopped at its time limit (resumes ${resumes:-0})"
