@@ -32,6 +32,14 @@ demctl=${DEMCTL:-$root/build/client/demctl}
 server=127.0.0.1:$port
 recorded=$root/bench/paper/recorded  # sweeps whose every job's row is in bench/paper/rows
 ctl() { "$demctl" --server "$server" "$@"; }
+# Every job of the server as "ID SWEEP STATE" lines (SWEEP "none" when it has no label).
+jobs() {
+  ctl list --limit 0 --json | /usr/bin/python3 -c '
+import json, sys
+for j in json.load(sys.stdin).get("jobs", []):
+    print(j["id"], j.get("sweep") or "none", j.get("state"))
+'
+}
 
 # The campaign, in priority order (the queue is first in, first out). Each line: LABEL then demctl
 # sweep flags; one scene pair or one scene per label, so that a session that finishes only part of
@@ -91,12 +99,8 @@ status)
   ctl list --limit 0
   ;;
 fetch)
-  ctl list --limit 0 --json | /usr/bin/python3 -c '
-import json, sys
-for j in json.load(sys.stdin).get("jobs", []):
-    if j.get("state") == "JOB_STATE_SUCCEEDED":
-        print(j["id"], j.get("sweep") or "none")
-' | while read -r id label; do
+  jobs | while read -r id label state; do
+    [ "$state" = JOB_STATE_SUCCEEDED ] || continue
     out="$dir/results/$label/$id.h5"
     [ -f "$out" ] && continue
     mkdir -p "$dir/results/$label"
@@ -112,13 +116,8 @@ record)
   # A sweep is recorded once all of its jobs have succeeded (and so have rows): the next session's
   # start skips it.
   {
-    ctl list --limit 0 --json | /usr/bin/python3 -c '
-import collections, json, sys
-state = collections.defaultdict(set)
-for j in json.load(sys.stdin).get("jobs", []):
-    state[j.get("sweep") or ""].add(j.get("state"))
-print("\n".join(s for s, st in state.items() if s and st == {"JOB_STATE_SUCCEEDED"}))
-'
+    jobs | awk '$2 != "none" { all[$2] = 1; if ($3 != "JOB_STATE_SUCCEEDED") bad[$2] = 1 }
+                END { for (s in all) if (!(s in bad)) print s }'
     cat "$recorded" 2> /dev/null || true
   } | sort -u > "$recorded.new"
   mv "$recorded.new" "$recorded"

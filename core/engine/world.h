@@ -144,15 +144,13 @@ class World {
   template <bool kFriction, bool kKick>
   void ComputeForces();
 
-  // The threads of the step, started at the first use; a copy or an assignment starts its own.
+  // The threads of the step, started at the first use and never shared: a copy starts its own, an
+  // assignment keeps the threads it has (team() replaces them if the thread count changed).
   struct TeamSlot {
     std::unique_ptr<ThreadTeam> team;
     TeamSlot() = default;
     TeamSlot(const TeamSlot&) {}
-    TeamSlot& operator=(const TeamSlot&) {
-      team.reset();  // the assigned World may have another thread count
-      return *this;
-    }
+    TeamSlot& operator=(const TeamSlot&) { return *this; }
   };
   ThreadTeam& team() {
     if (!team_.team || team_.team->size() != config_.threads)
