@@ -19,7 +19,10 @@ int64_t BedParticleCount(const SimConfig& c) {
 
 int64_t EstimatedWallParticleCount(const SimConfig& c) {
   if (c.roughness <= 0.0) return 0;
-  return std::llround(0.9 * HexagonalWallCount(c.tumbler_radius + 0.5 * c.roughness, c.roughness));
+  // The hexagonal count bounds any layer at that spacing from above (the generator gives 93-96% of
+  // it), so a job sized with it at submission never turns out larger.
+  return static_cast<int64_t>(
+      std::ceil(HexagonalWallCount(c.tumbler_radius + 0.5 * c.roughness, c.roughness)));
 }
 
 }  // namespace dem

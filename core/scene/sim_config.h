@@ -76,8 +76,8 @@ inline double SimConfig::omega() const { return rpm * 2.0 * kPi / 60.0; }
 // (SPEC "Geometry and frame").
 int64_t BedParticleCount(const SimConfig& config);
 
-// Expected wall-particle count of the rough wall generator for this scene (0 when smooth), used to
-// size jobs before they run.
+// Upper bound of the rough wall generator's particle count for this scene (0 when smooth): the
+// hexagonal count, which the generated layer reaches to 93-96%; sizes jobs before they run.
 int64_t EstimatedWallParticleCount(const SimConfig& config);
 
 }  // namespace dem

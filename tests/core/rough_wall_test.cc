@@ -2,6 +2,7 @@
 // the RoughWall grid lookup against brute force.
 #include "core/engine/rough_wall.h"
 #include "core/scene/rough_wall_generator.h"
+#include "core/scene/sim_config.h"
 
 #include <algorithm>
 #include <cmath>
@@ -76,6 +77,11 @@ TEST_P(RoughWallSizes, CountAtLeastNinetyPercentOfHexagonal) {
               Wall(dw).size(), hex, fraction);
   EXPECT_GE(fraction, 0.90);
   EXPECT_LE(fraction, 1.0);  // hex is an upper bound (Fejes Toth), beyond it something overlaps
+  // What submission sizes the job with (demctl list shows it) is never below the generated count.
+  SimConfig c;
+  c.tumbler_radius = kR;
+  c.roughness = dw;
+  EXPECT_GE(EstimatedWallParticleCount(c), static_cast<int64_t>(Wall(dw).size()));
 }
 
 // No two wall particles overlap: minimum centre distance >= dw, exactly (brute force for 6 mm, the
