@@ -124,9 +124,14 @@ def fig_band(scenes, out):
             ax.axvline(b.attrs["x_min"], ls="--", c="k", lw=0.8)
             ax.axvline(b.attrs["x_max"], ls="--", c="k", lw=0.8)
             n = b.attrs["circulations"]
+            # NaN: no recirculation measured (the 20% smooth bed rolls on its wall), so the
+            # snapshot is the last one, a time after the tagging rather than circulations.
+            shown = (f"after {n:g} circulations" if math.isfinite(n) else
+                     f"{b.attrs['time_s'] - b.attrs['tag_time_s']:.1f} s on, no circulation")
         ax.add_patch(plt.Circle((0, 0), 0.07, fill=False, ls=":", lw=0.8))
         ax.set(xlim=(-0.07, 0.0), ylim=(-0.07, 0.0), aspect="equal",
-               title=f"{key[0]:.0%} fill, {label(key[1])}, after {n:g} circulations")
+               title=f"{key[0]:.0%} fill, {label(key[1])}, {shown}")
+        ax.title.set_fontsize(9)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     save(fig, out, "shear30")
