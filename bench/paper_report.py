@@ -231,12 +231,12 @@ def main():
         ap.error("no rows: give result files or --rows")
     rows = sorted(by_key.values(),
                   key=lambda r: (r["fidelity"], r["fill"], r["roughness_mm"], r["seed"]))
+    buf = io.StringIO()  # the tables are made once, for stdout and for --into
+    with contextlib.redirect_stdout(buf):
+        print_tables(rows)
     if args.into:
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            print_tables(rows)
         paste(args.into, buf.getvalue())
-    print_tables(rows)
+    print(buf.getvalue(), end="")
     if args.json:
         with open(args.json, "w") as out:
             json.dump(rows, out, indent=1, default=float)

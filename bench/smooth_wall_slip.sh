@@ -28,8 +28,8 @@ peers=$root/../shared/peers/lammps
 mkdir -p "$work"
 cd "$work"
 
-spec() {  # NAME ROUGHNESS FIDELITY SAMPLE_REV
-  echo "{\"fill\":0.2,\"rpm\":15,\"d\":0.004,\"roughness\":$2,\"fidelity\":\"FIDELITY_$3\",\"seed\":\"1\"," \
+spec() {  # NAME ROUGHNESS NUMERICS SAMPLE_REV   (NUMERICS: JSON members, e.g. "fidelity":"FIDELITY_FAST")
+  echo "{\"fill\":0.2,\"rpm\":15,\"d\":0.004,\"roughness\":$2,$3,\"seed\":\"1\"," \
     "\"threads\":1,\"warmupRevolutions\":0.5,\"sampleRevolutions\":$4," \
     "\"outputs\":{\"meanFields\":true,\"frameInterval\":0.25}}" > "$1.json"
 }
@@ -39,16 +39,15 @@ run() {  # NAME [demd run flags]
   [ -f "$name.h5" ] || "$demd" run --spec "$name.json" --out "$name.h5" --events "$name.events" "$@" > "$name.log" 2>&1
 }
 
-spec fast 0 FAST 3
+spec fast 0 '"fidelity":"FIDELITY_FAST"' 3
 run fast
-spec balanced 0 BALANCED 1
+spec balanced 0 '"fidelity":"FIDELITY_BALANCED"' 1
 run balanced
-spec rough 0.004 FAST 3
+spec rough 0.004 '"fidelity":"FIDELITY_FAST"' 3
 run rough
-spec stiff 0 FAST 0.5
-sed -i 's/"fidelity":"FIDELITY_FAST"/"collisionTime":2e-5,"dtFraction":10/' stiff.json
+spec stiff 0 '"collisionTime":2e-5,"dtFraction":10' 0.5
 run stiff
-spec corotate 0 FAST 3
+spec corotate 0 '"fidelity":"FIDELITY_FAST"' 3
 if [ ! -f corotate.h5 ]; then
   rm -f corotate_ck.h5
   # Stop at the first checkpoint after settling (the phase change writes one), then edit it.
@@ -111,7 +110,7 @@ for mu_roll in ${MU_ROLL:-0.05 0.2}; do
 done
 # The bed's rotation over the wall's from the thermo lines after 2 s: mean, and its range.
 for name in granular "${rolling[@]}"; do
-  awk -v name="$name" -v w=1.5707963 '$2 == 5137 && NF == 4 && $1 * 5e-5 >= 2 {
+  awk -v name="$name" -v w=1.5707963 'NF == 4 && $1 ~ /^[0-9]+$/ && $2 ~ /^[0-9]+$/ && $1 * 5e-5 >= 2 {
       r = $4 / w; s += r; n++; if (n == 1 || r < lo) lo = r; if (n == 1 || r > hi) hi = r }
     END { printf "%s: bed / wall over %.1f s after 2 s: mean %.2f, from %.2f to %.2f\n", name, n * 0.1, s / n, lo, hi }' "$name.log"
 done
