@@ -91,8 +91,10 @@ start)
       echo "already queued: $label"
       continue
     fi
+    # --requeue: a label whose jobs were cancelled (by `stop` on an older demd, or by hand) is
+    # queued again; without it demd returns the cancelled jobs (their request ids) and runs none.
     # shellcheck disable=SC2086  # flags are words
-    ctl sweep --label "$label" $flags > /dev/null
+    ctl sweep --label "$label" --requeue $flags > /dev/null
   done
   ;;
 status)

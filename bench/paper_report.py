@@ -22,7 +22,10 @@ The band deformation has no number in the paper (it shows iso-compacity contours
   shift  = poleward motion of the band's compacity-weighted mean x, final minus initial (m);
   widen  = growth of its compacity-weighted standard deviation in x (m);
   shear  = poleward x of the band's upper half minus its lower half (split at the weighted median z),
-           final minus initial (m): the tilt that the contours of shear30 show.
+           final minus initial (m): the tilt that the contours of shear30 show;
+  bow    = poleward x of the band's middle third (by weighted z) minus the mean of its upper and
+           lower thirds, final minus initial (m): negative for a crescent whose ends run ahead of
+           its middle, which the tilt, a difference of halves, cannot see.
 """
 import argparse
 import collections
@@ -48,9 +51,10 @@ def attr(group, name, default=math.nan):
 
 
 def band_metrics(f):
-    """shift, widen, shear of /band (definitions in the module docstring); NaN when absent."""
+    """shift, widen, shear, bow of /band (definitions in the module docstring); NaN when absent."""
     if "band" not in f:
-        return dict(shift=math.nan, widen=math.nan, shear=math.nan, circulations=math.nan)
+        return dict(shift=math.nan, widen=math.nan, shear=math.nan, bow=math.nan,
+                    circulations=math.nan)
     b = f["band"]
     x, z = b["x"][:], b["z"][:]
     sign = -1.0 if attr(b, "x_min") < 0 else 1.0  # poleward positive
@@ -61,16 +65,21 @@ def band_metrics(f):
         xm = (c.sum(axis=0) * x).sum() / w
         sd = math.sqrt((c.sum(axis=0) * (x - xm) ** 2).sum() / w)
         wz = np.cumsum(c.sum(axis=1)) / w  # rows are z
-        zmed = z[np.searchsorted(wz, 0.5)]
-        up, lo = c[z > zmed], c[z <= zmed]
-        xu = (up.sum(axis=0) * x).sum() / up.sum()
-        xl = (lo.sum(axis=0) * x).sum() / lo.sum()
-        return xm, sd, xu - xl
 
-    m0, s0, t0 = moments(b["initial_compacity"][:])
-    m1, s1, t1 = moments(b["compacity"][:])
+        def mean_x(rows):  # weighted mean x of the rows where `rows` holds
+            part = c[rows]
+            return (part.sum(axis=0) * x).sum() / part.sum()
+
+        zmed = z[np.searchsorted(wz, 0.5)]
+        z1, z2 = z[np.searchsorted(wz, 1 / 3)], z[np.searchsorted(wz, 2 / 3)]
+        tilt = mean_x(z > zmed) - mean_x(z <= zmed)
+        bow = mean_x((z > z1) & (z <= z2)) - 0.5 * (mean_x(z > z2) + mean_x(z <= z1))
+        return xm, sd, tilt, bow
+
+    m0, s0, t0, b0 = moments(b["initial_compacity"][:])
+    m1, s1, t1, b1 = moments(b["compacity"][:])
     return dict(shift=sign * (m1 - m0), widen=s1 - s0, shear=sign * (t1 - t0),
-                circulations=attr(b, "circulations"))
+                bow=sign * (b1 - b0), circulations=attr(b, "circulations"))
 
 
 PATH_POINTS = 120  # a saved path's points: enough for a closest-point distance of 0.1 mm
@@ -247,7 +256,7 @@ def print_tables(rows):
     print("## Jobs\n")
     print("| fill | wall | seed | preset | particles | angle (deg) | surface (m/s) | recirc (s) "
           "| disp x0=-3cm (mm) | drift x0=-3cm (mm) | slip c extrap / particles (m/s) "
-          "| band shift / widen / shear (mm) | wall time (s) | M p-steps/s | commit |")
+          "| band shift / widen / shear / bow (mm) | wall time (s) | M p-steps/s | commit |")
     print("| " + " | ".join(["---"] * 15) + " |")
     for r in rows:
         d, dr = r["traj"].get(DEPTH_X0, (math.nan, math.nan))
@@ -255,7 +264,7 @@ def print_tables(rows):
               f"| {num(r['angle_deg'], '.2f')} | {num(r['surface_m_s'])} "
               f"| {num(r['recirc_s'])} +- {num(r['recirc_se_s'])} | {mm(d)} | {mm(dr)} "
               f"| {num(r['slip_c_extrap'])} / {num(r['slip_c_particles'])} "
-              f"| {mm(r['shift'])} / {mm(r['widen'])} / {mm(r['shear'])} "
+              f"| {mm(r['shift'])} / {mm(r['widen'])} / {mm(r['shear'])} / {mm(r.get('bow'))} "
               f"| {num(r['wall_time_s'], '.0f')} | {num(r['psps'] / 1e6, '.1f')} | {r['commit'][:7]} |")
 
     groups = collections.defaultdict(list)
@@ -264,9 +273,9 @@ def print_tables(rows):
     print("\n## Scenes: seed mean +- seed-to-seed SD (the noise floor); one value = one seed\n")
     print("| preset | fill | wall | seeds | angle (deg) | surface (m/s) | recirc (s) | disp -3cm (mm) "
           "| drift -3cm (mm) | slip a / b / c extrap (m/s) | slip c particles (m/s) "
-          "| band shift (mm) | band widen (mm) | band shear (mm) | wall thickness y=-0.035 / 0 / +0.035 (mm) "
+          "| band shift (mm) | band widen (mm) | band shear (mm) | band bow (mm) | wall thickness y=-0.035 / 0 / +0.035 (mm) "
           "| streamwise wall / centre (m/s) |")
-    print("| " + " | ".join(["---"] * 16) + " |")
+    print("| " + " | ".join(["---"] * 17) + " |")
     for (fid, fill, rough), g in sorted(groups.items()):
         col = lambda k: [r[k] for r in g]  # noqa: E731
         disp = [r["traj"].get(DEPTH_X0, (math.nan,) * 2)[0] for r in g]
@@ -278,7 +287,8 @@ def print_tables(rows):
               f"| {pm(col('angle_deg'), 1, '.2f')} | {pm(col('surface_m_s'))} | {pm(col('recirc_s'))} "
               f"| {pm(disp, 1e3, '.2f')} | {pm(drift, 1e3, '.2f')} | {slips} "
               f"| {pm(col('slip_c_particles'))} | {pm(col('shift'), 1e3, '.2f')} "
-              f"| {pm(col('widen'), 1e3, '.2f')} | {pm(col('shear'), 1e3, '.2f')} | {thick} "
+              f"| {pm(col('widen'), 1e3, '.2f')} | {pm(col('shear'), 1e3, '.2f')} "
+              f"| {pm([r.get('bow', math.nan) for r in g], 1e3, '.2f')} | {thick} "
               f"| {pm(col('streamwise_wall'))} / {pm(col('streamwise_centre'))} |")
 
     print("\n## Trajectories against the seed's x0 (displacement / drift, mm; seed mean)\n")

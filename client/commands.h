@@ -124,9 +124,13 @@ struct SweepOptions {
   std::string label;     // empty = "sweep-" and the UTC time
   bool dry_run = false;  // validate and estimate every job, queue none
   bool new_run = false;
+  // A point whose job from an earlier run of the sweep was cancelled or failed is queued again
+  // (else that job is returned, as for every other point already there).
+  bool requeue = false;
   bool json = false;  // one SubmitJobResponse per line (NDJSON)
 };
-// Prints one line per job: its id and the values of the swept flags; on stderr, the total.
+// Prints one line per job: its id and the values of the swept flags; on stderr, how many were
+// queued and how many were already there, by state.
 int RunSweep(Context& ctx, const SweepOptions& options);
 
 // The dry run as demctl prints it: counts, steps, memory, ETA, cached twin, effective spec.

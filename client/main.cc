@@ -190,6 +190,9 @@ void AddJobCommands(CLI::App& app, Cli& c) {
                       "sweep label, [A-Za-z0-9._-], at most 64; default sweep-<UTC time>");
   c.sweep->add_flag("--dry-run", c.sweep_options.dry_run, "validate and estimate every job only");
   c.sweep->add_flag("--new-run", c.sweep_options.new_run, "as submit --new-run");
+  c.sweep->add_flag("--requeue", c.sweep_options.requeue,
+                    "queue again the points whose job from an earlier run of this sweep was "
+                    "cancelled or failed");
   c.sweep->add_flag("--json", c.sweep_options.json, "one SubmitJobResponse per line (NDJSON)");
 
   c.status = app.add_subcommand("status", "summary of one job");

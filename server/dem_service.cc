@@ -48,9 +48,10 @@ Status DemServiceHandler::SubmitJob(const Caller& caller, const v1::SubmitJobReq
     *resp->mutable_dry_run() = std::move(*dry);
     return Status::Ok();
   }
-  StatusOr<v1::Job> job = queue_->Submit(req.spec(), caller, options);
-  if (!job.ok()) return job.status();
-  *resp->mutable_job() = std::move(*job);
+  StatusOr<JobQueue::Submitted> submitted = queue_->SubmitOrReplay(req.spec(), caller, options);
+  if (!submitted.ok()) return submitted.status();
+  *resp->mutable_job() = std::move(submitted->job);
+  resp->set_replayed(submitted->replayed);
   return Status::Ok();
 }
 

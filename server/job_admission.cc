@@ -89,6 +89,14 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, bool new_run) {
 
 StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller,
                                    const SubmitOptions& options) {
+  StatusOr<Submitted> s = SubmitOrReplay(spec, caller, options);
+  if (!s.ok()) return s.status();
+  return std::move(s->job);
+}
+
+StatusOr<JobQueue::Submitted> JobQueue::SubmitOrReplay(const v1::JobSpec& spec,
+                                                       const Caller& caller,
+                                                       const SubmitOptions& options) {
   StatusOr<Admission> admission = Prepare(spec, caller, options);
   if (!admission.ok()) return admission.status();
   auto entry = std::make_shared<Entry>();
@@ -102,7 +110,7 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller
     for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
       const v1::Job& earlier = it->second->job;
       if (earlier.request_id() == options.request_id && earlier.owner() == caller.user)
-        return earlier;  // a retry: the job it created, whatever its spec
+        return Submitted{earlier, true};  // a retry: the job it created, whatever its spec
     }
   }
   if (Status q = CheckQuotas(job, caller, admission->memory_breakdown); !q.ok()) return q;
@@ -114,14 +122,14 @@ StatusOr<v1::Job> JobQueue::Submit(const v1::JobSpec& spec, const Caller& caller
   jobs_[JobNumber(job.id())] = entry;
   if (!options.new_run) {
     const Entry* twin = FindFinishedTwin(job.spec_sha256());
-    if (twin != nullptr && TakeCachedResult(*entry, *twin)) return job;
+    if (twin != nullptr && TakeCachedResult(*entry, *twin)) return Submitted{job, false};
   }
   pending_.push_back(JobNumber(job.id()));
   work_cv_.notify_one();
   spdlog::info("job {} queued for {}: fill {} roughness {} m rpm {} d {} m, {} particles", job.id(),
                job.owner(), spec.fill(), spec.roughness(), spec.rpm(), spec.d(),
                job.particle_count());
-  return job;
+  return Submitted{job, false};
 }
 
 StatusOr<v1::DryRun> JobQueue::DryRun(const v1::JobSpec& spec, const Caller& caller,

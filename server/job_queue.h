@@ -93,6 +93,14 @@ class JobQueue {
   };
   StatusOr<v1::Job> Submit(const v1::JobSpec& spec, const Caller& caller,
                            const SubmitOptions& options);
+  // Submit, saying whether the job is new or the earlier one of options.request_id (replayed:
+  // nothing queued, the job in its current state).
+  struct Submitted {
+    v1::Job job;
+    bool replayed = false;
+  };
+  StatusOr<Submitted> SubmitOrReplay(const v1::JobSpec& spec, const Caller& caller,
+                                     const SubmitOptions& options);
   // What Submit would queue, and its cost, without queuing it: the same validation and quotas,
   // and an ETA from the throughput of the jobs this server ran.
   StatusOr<v1::DryRun> DryRun(const v1::JobSpec& spec, const Caller& caller,

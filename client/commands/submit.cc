@@ -91,6 +91,11 @@ int RunSubmit(Context& ctx, const SubmitOptions& options) {
     return kExitOk;
   }
   ctx.out.flush();
+  if (response.replayed()) {
+    ctx.err << "demctl: request id " << request.request_id() << " already made job "
+            << response.job().id() << " (" << StateName(response.job().state())
+            << "); nothing queued\n";
+  }
   if (!options.watch) return kExitOk;
   return RunWatch(ctx, response.job().id(), 0);
 }

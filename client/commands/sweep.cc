@@ -3,6 +3,7 @@
 #include "client/commands.h"
 
 #include <ctime>
+#include <map>
 
 #include "client/commands/command_util.h"
 #include "client/job_format.h"
@@ -88,6 +89,61 @@ std::string DefaultLabel() {
   return buf;
 }
 
+// At most this many runs of one point: each --requeue of a cancelled point adds one.
+constexpr int kMaxRequeues = 100;
+
+bool Stopped(const dem::v1::Job& job) {
+  return job.state() == dem::v1::JOB_STATE_CANCELLED || job.state() == dem::v1::JOB_STATE_FAILED;
+}
+
+// Submits one point. Its request_id returns the job an earlier run of the sweep made for it; with
+// `requeue`, a cancelled or failed one is followed by a request_id salted with its id, so that
+// the requeue is itself idempotent: running the command again finds the same new job.
+grpc::Status SubmitPoint(Context& ctx, dem::v1::SubmitJobRequest request, bool requeue,
+                         dem::v1::SubmitJobResponse* response) {
+  const std::string base = request.request_id();
+  for (int run = 0;; ++run) {
+    const grpc::Status status = SubmitWithRetry(ctx, request, response);
+    if (!status.ok() || !requeue || !response->replayed() || !Stopped(response->job()))
+      return status;
+    if (run == kMaxRequeues) {
+      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                          "this point was requeued " + std::to_string(kMaxRequeues) +
+                              " times; submit it with demctl submit instead");
+    }
+    request.set_request_id(base + "-after-" + response->job().id());
+  }
+}
+
+// What a run of the sweep did: jobs queued now, and those already there by state.
+struct SweepTally {
+  int queued = 0;
+  double queued_eta_s = 0.0;
+  int stopped = 0;                     // already there, cancelled or failed
+  std::map<std::string, int> already;  // state name -> count
+
+  void Add(const dem::v1::SubmitJobResponse& response, double eta_s) {
+    if (!response.replayed()) {
+      ++queued;
+      queued_eta_s += eta_s;
+      return;
+    }
+    ++already[std::string(StateName(response.job().state()))];
+    if (Stopped(response.job())) ++stopped;
+  }
+  std::string Summary() const {
+    std::string s = std::to_string(queued) + " jobs queued";
+    if (already.empty()) return s;
+    int n = 0;
+    std::string states;
+    for (const auto& [state, count] : already) {
+      n += count;
+      states += (states.empty() ? "" : ", ") + std::to_string(count) + " " + state;
+    }
+    return s + ", " + std::to_string(n) + " already there (" + states + ")";
+  }
+};
+
 }  // namespace
 
 int RunSweep(Context& ctx, const SweepOptions& options) {
@@ -124,17 +180,17 @@ int RunSweep(Context& ctx, const SweepOptions& options) {
     }
     eta += dry[i].dry_run().eta_s();
   }
-  int queued = 0;
+  SweepTally tally;
   for (size_t i = 0; i < requests.size(); ++i) {
     dem::v1::SubmitJobResponse response = dry[i];
     if (!options.dry_run) {
-      const grpc::Status status = SubmitWithRetry(ctx, requests[i], &response);
+      const grpc::Status status = SubmitPoint(ctx, requests[i], options.requeue, &response);
       if (!status.ok()) {
-        ctx.err << "demctl: sweep " << label << ": " << queued << " of " << requests.size()
-                << " jobs queued; the same command queues the rest once the cause is gone\n";
+        ctx.err << "demctl: sweep " << label << ": " << i << " of " << requests.size()
+                << " points submitted; the same command queues the rest once the cause is gone\n";
         return FailStatus(ctx, "sweep (" + points[i].label + ")", status);
       }
-      ++queued;
+      tally.Add(response, dry[i].dry_run().eta_s());
     }
     if (options.json) {
       ctx.out << ToJson(response, /*one_line=*/true) << "\n";
@@ -144,11 +200,21 @@ int RunSweep(Context& ctx, const SweepOptions& options) {
     }
   }
   ctx.out.flush();
-  ctx.err << "demctl: sweep " << label << ": " << requests.size() << " jobs "
-          << (options.dry_run ? "valid (dry run, none queued)" : "queued");
-  if (dry.front().dry_run().throughput_jobs() > 0)
+  ctx.err << "demctl: sweep " << label << ": ";
+  if (options.dry_run) {
+    ctx.err << requests.size() << " jobs valid (dry run, none queued)";
+  } else {
+    ctx.err << tally.Summary();
+    eta = tally.queued_eta_s;
+  }
+  if (dry.front().dry_run().throughput_jobs() > 0 && eta > 0)
     ctx.err << ", about " << FormatDuration(eta) << " of run time in all";
   ctx.err << "\n";
+  if (tally.stopped > 0 && !options.requeue) {
+    ctx.err << "demctl: sweep " << label << ": " << tally.stopped
+            << " of its jobs were cancelled or failed and are not run again; --requeue queues "
+               "them again\n";
+  }
   return kExitOk;
 }
 

@@ -201,6 +201,63 @@ TEST(Scripting, SweepQueuesTheProductUnderOneLabelAllOrNothingAndReruns) {
   EXPECT_EQ(Demctl(demd.address(), "list --sweep other").out.find("j-"), std::string::npos);
 }
 
+// A rerun of a sweep whose job was cancelled says so (it used to print "1 jobs queued" and return
+// the cancelled job), and --requeue queues that point again, once however often it is rerun.
+TEST(Scripting, SweepRerunNamesCancelledJobsAndRequeuesThemOnce) {
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1);
+  ASSERT_GT(demd.port(), 0);
+  auto stub = Stub(demd);
+  // Long enough (100 revolutions) that neither job ends during the test; one worker runs the
+  // first and leaves the second queued.
+  const std::string sweep =
+      "sweep --label keep --rpm 60 --d 8mm --threads 1 --settle-time 0.05s "
+      "--warmup-revolutions 0 --sample-revolutions 100 --fill 0.05 --roughness 0,6mm";
+  CommandResult first = Demctl(demd.address(), sweep + " 2>&1");
+  ASSERT_EQ(first.exit_code, 0) << first.out;
+  EXPECT_NE(first.out.find(": 2 jobs queued"), std::string::npos) << first.out;
+  std::string rough_id;
+  for (const v1::Job& j : ListAll(*stub, "keep"))
+    if (j.spec().roughness() > 0) rough_id = j.id();
+  ASSERT_FALSE(rough_id.empty());
+  ASSERT_EQ(Demctl(demd.address(), "cancel " + rough_id).exit_code, 0);
+
+  CommandResult again = Demctl(demd.address(), sweep + " 2>&1");
+  ASSERT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_NE(again.out.find(": 0 jobs queued, 2 already there (1 cancelled, 1 "), std::string::npos)
+      << again.out;
+  EXPECT_NE(again.out.find("1 of its jobs were cancelled or failed and are not run again; "
+                           "--requeue queues them again"),
+            std::string::npos)
+      << again.out;
+  EXPECT_NE(again.out.find(rough_id + "  roughness=6mm\n"), std::string::npos) << again.out;
+  EXPECT_EQ(ListAll(*stub, "keep").size(), 2u);
+
+  CommandResult requeued = Demctl(demd.address(), sweep + " --requeue 2>&1");
+  ASSERT_EQ(requeued.exit_code, 0) << requeued.out;
+  EXPECT_NE(requeued.out.find(": 1 jobs queued, 1 already there (1 "), std::string::npos)
+      << requeued.out;
+  EXPECT_EQ(requeued.out.find("are not run again"), std::string::npos) << requeued.out;
+  std::vector<v1::Job> jobs = ListAll(*stub, "keep");
+  ASSERT_EQ(jobs.size(), 3u);
+  v1::Job newest;
+  for (const v1::Job& j : jobs)
+    if (j.spec().roughness() > 0 && j.id() != rough_id) newest = j;
+  ASSERT_FALSE(newest.id().empty());
+  EXPECT_EQ(newest.state(), v1::JOB_STATE_QUEUED);
+  EXPECT_DOUBLE_EQ(newest.spec().roughness(), 0.006);
+  EXPECT_NE(requeued.out.find(newest.id() + "  roughness=6mm\n"), std::string::npos)
+      << requeued.out;
+
+  // The requeue is idempotent: the same command finds the new job instead of adding a fourth.
+  CommandResult twice = Demctl(demd.address(), sweep + " --requeue 2>&1");
+  ASSERT_EQ(twice.exit_code, 0) << twice.out;
+  EXPECT_NE(twice.out.find(": 0 jobs queued, 2 already there ("), std::string::npos) << twice.out;
+  EXPECT_EQ(ListAll(*stub, "keep").size(), 3u);
+  for (const v1::Job& j : ListAll(*stub, "keep"))
+    if (j.state() != v1::JOB_STATE_CANCELLED) Demctl(demd.address(), "cancel " + j.id());
+}
+
 TEST(Scripting, WaitWatchJsonHintsAndCompletion) {
   testing::TempDir dir;
   DemdProcess demd(dir / "data", 1);

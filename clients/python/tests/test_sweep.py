@@ -55,3 +55,23 @@ def test_sweep_checks_every_spec_before_submitting(client):
     with pytest.raises(tumbler_dem.InvalidArgumentError, match="nothing queued.*fill = 0.9"):
         client.sweep("bad", tiny_spec(), fill=[0.05, 0.9])
     assert [j.id for j in client.list()] == before
+
+
+def test_sweep_rerun_returns_cancelled_jobs_and_requeue_queues_them_once(client):
+    # 100 revolutions: none of these ends during the test.
+    base = tiny_spec(sample_revolutions=100.0)
+    jobs = client.sweep("py-requeue", base, roughness=[0.0, 0.006])
+    jobs[1].cancel().wait(timeout=60)  # a running job stops within a few hundred steps
+    again = client.sweep("py-requeue", base, roughness=[0.0, 0.006])
+    assert [j.id for j in again] == [j.id for j in jobs]
+    assert again[1].state == tumbler_dem.JobState.CANCELLED
+    requeued = client.sweep("py-requeue", base, requeue=True, roughness=[0.0, 0.006])
+    assert requeued[0].id == jobs[0].id
+    assert requeued[1].id not in {j.id for j in jobs}
+    assert requeued[1].spec.roughness == 0.006
+    assert requeued[1].state != tumbler_dem.JobState.CANCELLED
+    twice = client.sweep("py-requeue", base, requeue=True, roughness=[0.0, 0.006])
+    assert [j.id for j in twice] == [j.id for j in requeued], "a requeue is queued once"
+    assert len(client.list(sweep="py-requeue")) == 3
+    for j in twice:
+        j.cancel()

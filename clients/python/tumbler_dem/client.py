@@ -65,6 +65,10 @@ class JobState(enum.IntEnum):
         return cls(state)
 
 
+# At most this many runs of one sweep point (each requeue of a cancelled point adds one).
+_MAX_REQUEUES = 100
+
+
 def _request_id() -> str:
     """A fresh idempotency key, as demctl's ("demctl-" and 32 hex digits)."""
     return "tumbler_dem-" + secrets.token_hex(16)
@@ -175,11 +179,14 @@ class Client:
                 f"validate_only): it queued the spec as job {job.id}; {undone}")
         return response.dry_run
 
-    def sweep(self, name: str, base_spec: dict, **lists) -> List["Job"]:
+    def sweep(self, name: str, base_spec: dict, *, requeue: bool = False,
+              **lists) -> List["Job"]:
         """Submits one job per combination of `lists` (their Cartesian product, the first keyword
         varying slowest), each base_spec updated with that combination and labelled with the sweep
         `name` (list them with `list(sweep=name)`). Every spec is built before the first is sent,
-        so a bad keyword submits nothing.
+        so a bad keyword submits nothing. Run again, a sweep returns the jobs it made before, in
+        whatever state they are (cancelled and failed included); requeue=True queues the cancelled
+        and failed ones again (as demctl sweep --requeue: once, however often it is run).
 
         Example: `sweep("rpm-d", dict(fill=0.3, roughness=0), rpm=[5, 15], d=[0.002, 0.004])`.
         """
@@ -209,7 +216,20 @@ class Client:
             except DemError as e:
                 e.message = f"sweep {name!r} ({dict(zip(keys, combo))}), nothing queued: {e.message}"
                 raise
-        return [Job(self, self._submit(request).job) for request in requests]
+        return [Job(self, self._submit_point(request, requeue).job) for request in requests]
+
+    def _submit_point(self, request, requeue: bool) -> dem_pb2.SubmitJobResponse:
+        # As demctl's SubmitPoint (client/commands/sweep.cc): a replayed cancelled or failed job
+        # is followed by a request_id salted with its id, so that the requeue is idempotent too.
+        base = request.request_id
+        for _ in range(_MAX_REQUEUES + 1):
+            response = self._submit(request)
+            stopped = response.job.state in (dem_pb2.JOB_STATE_CANCELLED, dem_pb2.JOB_STATE_FAILED)
+            if not (requeue and getattr(response, "replayed", False) and stopped):
+                return response
+            request.request_id = f"{base}-after-{response.job.id}"
+        raise make_error(grpc.StatusCode.RESOURCE_EXHAUSTED,
+                         f"sweep point {base} was requeued {_MAX_REQUEUES} times; submit it instead")
 
     def compare(self, job_ids, out_dir=".") -> dict:
         """Fetches each job's result into out_dir/<id>.h5 and compares them as `demctl compare`
