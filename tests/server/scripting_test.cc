@@ -31,6 +31,10 @@ grpc::Status Submit(v1::DemService::Stub& stub, const v1::SubmitJobRequest& req,
   return stub.SubmitJob(&call, req, resp);
 }
 
+// The tiny scene of the sweep tests (test_util.h TinySpec as demctl flags), without the window.
+constexpr char kTinySweepFlags[] =
+    "--rpm 60 --d 8mm --threads 1 --settle-time 0.05s --warmup-revolutions 0 ";
+
 std::vector<v1::Job> ListAll(v1::DemService::Stub& stub, const std::string& sweep = "") {
   v1::ListJobsRequest req;
   req.set_sweep(sweep);
@@ -167,8 +171,7 @@ TEST(Scripting, SweepQueuesTheProductUnderOneLabelAllOrNothingAndReruns) {
   ASSERT_GT(demd.port(), 0);
   auto stub = Stub(demd);
   const std::string base =
-      "sweep --label walls --rpm 60 --d 8mm --threads 1 --settle-time 0.05s "
-      "--warmup-revolutions 0 --sample-revolutions 0.02 ";
+      std::string("sweep --label walls ") + kTinySweepFlags + "--sample-revolutions 0.02 ";
   // One combination out of range (fill 0.9): nothing is queued, and it is named.
   CommandResult bad = Demctl(demd.address(), base + "--fill 0.05,0.9 --roughness 0,6mm 2>&1");
   EXPECT_EQ(bad.exit_code, 5) << bad.out;
@@ -210,9 +213,8 @@ TEST(Scripting, SweepRerunNamesCancelledJobsAndRequeuesThemOnce) {
   auto stub = Stub(demd);
   // Long enough (100 revolutions) that neither job ends during the test; one worker runs the
   // first and leaves the second queued.
-  const std::string sweep =
-      "sweep --label keep --rpm 60 --d 8mm --threads 1 --settle-time 0.05s "
-      "--warmup-revolutions 0 --sample-revolutions 100 --fill 0.05 --roughness 0,6mm";
+  const std::string sweep = std::string("sweep --label keep ") + kTinySweepFlags +
+                            "--sample-revolutions 100 --fill 0.05 --roughness 0,6mm";
   CommandResult first = Demctl(demd.address(), sweep + " 2>&1");
   ASSERT_EQ(first.exit_code, 0) << first.out;
   EXPECT_NE(first.out.find(": 2 jobs queued"), std::string::npos) << first.out;
