@@ -106,13 +106,9 @@ StatusOr<JobQueue::Submitted> JobQueue::SubmitOrReplay(const v1::JobSpec& spec,
   v1::Job& job = entry->job;
   std::lock_guard<std::mutex> lock(mu_);
   if (shutting_down_) return Status(StatusCode::kUnavailable, "server is shutting down");
-  if (!options.request_id.empty()) {
-    for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
-      const v1::Job& earlier = it->second->job;
-      if (earlier.request_id() == options.request_id && earlier.owner() == caller.user)
-        return Submitted{earlier, true};  // a retry: the job it created, whatever its spec
-    }
-  }
+  // A retry: the job it created, whatever its spec.
+  if (const v1::Job* earlier = FindReplay(options.request_id, caller))
+    return Submitted{*earlier, true};
   if (Status q = CheckQuotas(job, caller, admission->memory_breakdown); !q.ok()) return q;
   v1::JobEvent ev;
   ev.set_state(v1::JOB_STATE_QUEUED);
@@ -146,7 +142,11 @@ StatusOr<v1::DryRun> JobQueue::DryRun(const v1::JobSpec& spec, const Caller& cal
   out.set_memory_breakdown(a->memory_breakdown);
   out.set_spec_sha256(a->job.spec_sha256());
   std::lock_guard<std::mutex> lock(mu_);
-  if (Status q = CheckQuotas(a->job, caller, a->memory_breakdown); !q.ok()) return q;
+  // A submission that would replay an earlier job queues nothing, so no quota can refuse it (a
+  // rerun of a sweep whose own jobs fill the queue quota must not fail).
+  if (FindReplay(options.request_id, caller) == nullptr) {
+    if (Status q = CheckQuotas(a->job, caller, a->memory_breakdown); !q.ok()) return q;
+  }
   const Throughput t = MeasuredThroughput(a->config.threads);
   out.set_particle_steps_per_second(t.particle_steps_per_second);
   out.set_throughput_jobs(t.jobs);
@@ -161,6 +161,15 @@ StatusOr<v1::DryRun> JobQueue::DryRun(const v1::JobSpec& spec, const Caller& cal
       out.set_cached_from(twin->job.id());
   }
   return out;
+}
+
+const v1::Job* JobQueue::FindReplay(const std::string& request_id, const Caller& caller) const {
+  if (request_id.empty()) return nullptr;
+  for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
+    const v1::Job& earlier = it->second->job;
+    if (earlier.request_id() == request_id && earlier.owner() == caller.user) return &earlier;
+  }
+  return nullptr;
 }
 
 JobQueue::Throughput JobQueue::MeasuredThroughput(int threads) const {

@@ -174,6 +174,9 @@ class JobQueue {
     double particle_steps_per_second = 0.0;
     int jobs = 0;  // over how many jobs (0: none measured)
   };
+  // The caller's earlier job made with this request_id (a submission of it replays that job);
+  // null for none or an empty id. Requires mu_.
+  const v1::Job* FindReplay(const std::string& request_id, const Caller& caller) const;
   // Mean rate of the newest jobs that ran here, with `threads` threads if any did. Requires mu_.
   Throughput MeasuredThroughput(int threads) const;
   // The entry of `id` if `caller` may see it. Requires mu_.

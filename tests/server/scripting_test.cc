@@ -10,6 +10,7 @@
 
 #include "common/sha256.h"
 #include "dem/v1/dem.grpc.pb.h"
+#include "google/protobuf/util/json_util.h"
 #include "google/rpc/error_details.pb.h"
 #include "google/rpc/status.pb.h"
 #include "server/spec_validation.h"
@@ -258,6 +259,40 @@ TEST(Scripting, SweepRerunNamesCancelledJobsAndRequeuesThemOnce) {
   EXPECT_EQ(ListAll(*stub, "keep").size(), 3u);
   for (const v1::Job& j : ListAll(*stub, "keep"))
     if (j.state() != v1::JOB_STATE_CANCELLED) Demctl(demd.address(), "cancel " + j.id());
+}
+
+// The dry run that a sweep makes of every point first must not count a point's own job against
+// the quotas: a rerun of a sweep that fills the daily quota queues nothing and must pass.
+TEST(Scripting, SweepRerunIsNotRefusedByTheQuotaItsOwnJobsFill) {
+  const std::string sweep = std::string("sweep --label full ") + kTinySweepFlags +
+                            "--sample-revolutions 100 --fill 0.05 --seed 1";
+  int64_t estimate = 0;
+  {
+    testing::TempDir dir;
+    DemdProcess probe(dir / "data", 1);
+    ASSERT_GT(probe.port(), 0);
+    CommandResult dry = Demctl(probe.address(), sweep + " --dry-run --json");
+    ASSERT_EQ(dry.exit_code, 0) << dry.out;
+    v1::SubmitJobResponse r;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(dry.out, &r).ok()) << dry.out;
+    estimate = r.dry_run().estimated_particle_steps();
+  }
+  ASSERT_GT(estimate, 0);
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1,
+                   {"--max-user-particle-steps-per-day", std::to_string(estimate * 3 / 2)});
+  ASSERT_GT(demd.port(), 0);
+  CommandResult first = Demctl(demd.address(), sweep + " 2>&1");
+  ASSERT_EQ(first.exit_code, 0) << first.out;
+  CommandResult again = Demctl(demd.address(), sweep + " 2>&1");
+  EXPECT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_NE(again.out.find(": 0 jobs queued, 1 already there"), std::string::npos) << again.out;
+  // Another point is a new job, and the quota refuses it.
+  CommandResult other = Demctl(demd.address(), sweep + "0 2>&1");  // --seed 10
+  EXPECT_NE(other.exit_code, 0) << other.out;
+  EXPECT_NE(other.out.find("--max-user-particle-steps-per-day"), std::string::npos) << other.out;
+  auto stub = Stub(demd);
+  for (const v1::Job& j : ListAll(*stub)) Demctl(demd.address(), "cancel " + j.id());
 }
 
 TEST(Scripting, WaitWatchJsonHintsAndCompletion) {
