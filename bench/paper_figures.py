@@ -120,7 +120,11 @@ def fig_band(scenes, out):
         with h5py.File(first(scenes[key]), "r") as f:
             b = f["band"]
             x, z = b["x"][:], b["z"][:]
-            ax.contour(x, z, b["compacity"][:], levels=[0.2, 0.3, 0.4], colors=["C0", "C1", "C3"])
+            c = b["compacity"][:]
+            ax.contour(x, z, c, levels=[0.2, 0.3, 0.4], colors=["C0", "C1", "C3"])
+            # Up to the axis, or above it as far as the band goes (a 50% bed's reaches past it).
+            rows = np.flatnonzero(np.nanmax(np.nan_to_num(c), axis=1) >= 0.2)
+            top = max(0.0, float(z[rows.max()]) + 0.005) if rows.size else 0.0
             ax.axvline(b.attrs["x_min"], ls="--", c="k", lw=0.8)
             ax.axvline(b.attrs["x_max"], ls="--", c="k", lw=0.8)
             n = b.attrs["circulations"]
@@ -129,7 +133,7 @@ def fig_band(scenes, out):
             shown = (f"after {n:g} circulations" if math.isfinite(n) else
                      f"{b.attrs['time_s'] - b.attrs['tag_time_s']:.1f} s on, no circulation")
         ax.add_patch(plt.Circle((0, 0), 0.07, fill=False, ls=":", lw=0.8))
-        ax.set(xlim=(-0.07, 0.0), ylim=(-0.07, 0.0), aspect="equal",
+        ax.set(xlim=(-0.07, 0.0), ylim=(-0.07, top), aspect="equal",
                title=f"{key[0]:.0%} fill, {label(key[1])}, {shown}")
         ax.title.set_fontsize(9)
     for ax in list(axes.flat)[len(panels):]:
