@@ -264,7 +264,7 @@ def print_tables(rows):
               f"| {num(r['angle_deg'], '.2f')} | {num(r['surface_m_s'])} "
               f"| {num(r['recirc_s'])} +- {num(r['recirc_se_s'])} | {mm(d)} | {mm(dr)} "
               f"| {num(r['slip_c_extrap'])} / {num(r['slip_c_particles'])} "
-              f"| {mm(r['shift'])} / {mm(r['widen'])} / {mm(r['shear'])} / {mm(r.get('bow'))} "
+              f"| {mm(r['shift'])} / {mm(r['widen'])} / {mm(r['shear'])} / {mm(r['bow'])} "
               f"| {num(r['wall_time_s'], '.0f')} | {num(r['psps'] / 1e6, '.1f')} | {r['commit'][:7]} |")
 
     groups = collections.defaultdict(list)
@@ -288,7 +288,7 @@ def print_tables(rows):
               f"| {pm(disp, 1e3, '.2f')} | {pm(drift, 1e3, '.2f')} | {slips} "
               f"| {pm(col('slip_c_particles'))} | {pm(col('shift'), 1e3, '.2f')} "
               f"| {pm(col('widen'), 1e3, '.2f')} | {pm(col('shear'), 1e3, '.2f')} "
-              f"| {pm([r.get('bow', math.nan) for r in g], 1e3, '.2f')} | {thick} "
+              f"| {pm(col('bow'), 1e3, '.2f')} | {thick} "
               f"| {pm(col('streamwise_wall'))} / {pm(col('streamwise_centre'))} |")
 
     print("\n## Trajectories against the seed's x0 (displacement / drift, mm; seed mean)\n")
