@@ -7,7 +7,8 @@ One PNG per figure of the paper that the campaign covers, named after the paper'
 comparetrajroughsmooth, compareroughtop0-6, roughness5, vzero30p, vzero2050, angle, wall30combine,
 wallslip30, meanprofile, comparetraj2050ptop, depth30). Curves are from the lowest seed of each
 scene at the fast preset; the scalar plots (roughness5, wallslip30) show every seed's point. Files
-of other presets are ignored here (bench/paper_report.py compares them).
+of other presets, of other particle sizes than paper-2mm's 2 mm and of a mean-field grid other
+than the default (2 d) are ignored here (bench/paper_report.py compares them).
 """
 import collections
 import json
@@ -33,6 +34,9 @@ def load(paths):
             if f["provenance"].attrs["fidelity"] != "FAST":
                 continue
             s = f["spec"].attrs
+            d = float(s["d"])
+            if abs(d - 0.002) > 1e-9 or abs(float(s["outputs.grid_cell"]) - 2 * d) > 1e-9:
+                continue
             scenes[(float(s["fill"]), round(1e3 * float(s["roughness"]), 3))][int(s["seed"])] = p
     return scenes
 

@@ -133,6 +133,7 @@ def read(path, tool):
         fidelity=attr(prov, "fidelity", ""), threads=attr(prov, "threads"),
         fill=attr(spec, "fill"), roughness_mm=1e3 * attr(spec, "roughness"), seed=attr(spec, "seed"),
         rpm=attr(spec, "rpm"), d_mm=1e3 * attr(spec, "d"),
+        grid_mm=1e3 * attr(spec, "outputs.grid_cell"),
         particles=attr(summ, "particle_count"), wall_particles=attr(summ, "wall_particle_count"),
         wall_time_s=attr(summ, "wall_time_s"), simulated_s=attr(summ, "simulated_time_s"),
         psps=attr(summ, "particle_steps_per_second"), resumes=attr(prov, "resumes"),
@@ -161,14 +162,24 @@ def read(path, tool):
     return row
 
 
-def row_key(r):
+def scene_key(r):
+    """What tells one scene from another: seeds of one scene are pooled, nothing else is."""
     return (r["fidelity"], round(r["d_mm"], 3), round(r["fill"], 3), round(r["roughness_mm"], 3),
-            int(r["seed"]))
+            round(r["grid_mm"], 3))
+
+
+def row_key(r):
+    return scene_key(r) + (int(r["seed"]),)
+
+
+def default_grid(r):
+    return abs(r["grid_mm"] - 2 * r["d_mm"]) < 1e-9  # the mean-field grid's default, 2 d
 
 
 def row_name(r):
-    fid, d, fill, rough, seed = row_key(r)
-    return f"{fid.lower()}-d{d:g}-f{fill:g}-r{rough:g}-s{seed}.json"
+    fid, d, fill, rough, grid, seed = row_key(r)
+    g = "" if default_grid(r) else f"-g{grid:g}"
+    return f"{fid.lower()}-d{d:g}-f{fill:g}-r{rough:g}{g}-s{seed}.json"
 
 
 def load_rows(directory):
@@ -192,7 +203,13 @@ def num(v, fmt=".3f"):
 
 
 def wall_name(r):
-    return "smooth" if r["roughness_mm"] == 0 else f"rough {r['roughness_mm']:g} mm"
+    """The wall, and the particle size and mean-field grid where they are not paper-2mm's."""
+    name = "smooth" if r["roughness_mm"] == 0 else f"rough {r['roughness_mm']:g} mm"
+    if r["d_mm"] != 2:
+        name += f", d {r['d_mm']:g} mm"
+    if not default_grid(r):
+        name += f", grid {r['grid_mm']:g} mm"
+    return name
 
 
 def mean_sd(values):
@@ -238,8 +255,8 @@ def main():
     by_key.update({row_key(r): r for r in fresh})
     if not by_key:
         ap.error("no rows: give result files or --rows")
-    rows = sorted(by_key.values(),
-                  key=lambda r: (r["fidelity"], r["fill"], r["roughness_mm"], r["seed"]))
+    rows = sorted(by_key.values(), key=lambda r: (r["fidelity"], r["d_mm"], r["grid_mm"], r["fill"],
+                                                  r["roughness_mm"], r["seed"]))
     buf = io.StringIO()  # the tables are made once, for stdout and for --into
     with contextlib.redirect_stdout(buf):
         print_tables(rows)
@@ -269,14 +286,14 @@ def print_tables(rows):
 
     groups = collections.defaultdict(list)
     for r in rows:
-        groups[(r["fidelity"], r["fill"], r["roughness_mm"])].append(r)
+        groups[scene_key(r)].append(r)
     print("\n## Scenes: seed mean +- seed-to-seed SD (the noise floor); one value = one seed\n")
     print("| preset | fill | wall | seeds | angle (deg) | surface (m/s) | recirc (s) | disp -3cm (mm) "
           "| drift -3cm (mm) | slip a / b / c extrap (m/s) | slip c particles (m/s) "
           "| band shift (mm) | band widen (mm) | band shear (mm) | band bow (mm) | wall thickness y=-0.035 / 0 / +0.035 (mm) "
           "| streamwise wall / centre (m/s) |")
     print("| " + " | ".join(["---"] * 17) + " |")
-    for (fid, fill, rough), g in sorted(groups.items()):
+    for (fid, d, fill, rough, grid), g in sorted(groups.items()):
         col = lambda k: [r[k] for r in g]  # noqa: E731
         disp = [r["traj"].get(DEPTH_X0, (math.nan,) * 2)[0] for r in g]
         drift = [r["traj"].get(DEPTH_X0, (math.nan,) * 2)[1] for r in g]
@@ -295,7 +312,7 @@ def print_tables(rows):
     xs = sorted({x for r in rows for x in r["traj"]})
     print("| preset | fill | wall | seeds | " + " | ".join(f"x0 = {100 * x:g} cm" for x in xs) + " |")
     print("| " + " | ".join(["---"] * (4 + len(xs))) + " |")
-    for (fid, fill, rough), g in sorted(groups.items()):
+    for (fid, d, fill, rough, grid), g in sorted(groups.items()):
         cells = []
         for x in xs:
             dsp = mean_sd([r["traj"].get(x, (math.nan,) * 2)[0] for r in g])[0]
@@ -308,7 +325,7 @@ def print_tables(rows):
     print("| preset | fill | wall | seeds | " +
           " | ".join(f"h = {1e3 * h:g} mm" for h in DEPTH_HEIGHTS) + " | drift surface - deepest |")
     print("| " + " | ".join(["---"] * (5 + len(DEPTH_HEIGHTS))) + " |")
-    for (fid, fill, rough), g in sorted(groups.items()):
+    for (fid, d, fill, rough, grid), g in sorted(groups.items()):
         cells = []
         for i in range(len(DEPTH_HEIGHTS)):
             dsp = mean_sd([r["depth"][i][1] for r in g])[0]
@@ -322,8 +339,8 @@ def print_tables(rows):
           "closest-point distance (mm), lowest seed of each scene\n")
     print("| preset | fill | wall | " + " | ".join(f"x0 = {100 * x:g} cm side / top" for x in xs) + " |")
     print("| " + " | ".join(["---"] * (3 + len(xs))) + " |")
-    for (fid, fill, rough), g in sorted(groups.items()):
-        ref = groups.get((fid, fill, 0.0))
+    for (fid, d, fill, rough, grid), g in sorted(groups.items()):
+        ref = groups.get((fid, d, fill, 0.0, grid))
         if not ref or rough == 0 or "paths" not in g[0] or "paths" not in ref[0]:
             continue
         a = min(ref, key=lambda r: r["seed"])["paths"]
@@ -341,8 +358,8 @@ def print_tables(rows):
     print("\n## Free surface at the equator: rms difference from the smooth wall's profile (mm)\n")
     print("| preset | fill | wall | rms vs smooth (mm) | points |")
     print("| --- | --- | --- | --- | --- |")
-    for (fid, fill, rough), g in sorted(groups.items()):
-        ref = groups.get((fid, fill, 0.0))
+    for (fid, d, fill, rough, grid), g in sorted(groups.items()):
+        ref = groups.get((fid, d, fill, 0.0, grid))
         if not ref or rough == 0:
             continue
         z0 = np.nanmean([np.array(r["surface_profile"][1]) for r in ref], axis=0)
