@@ -46,11 +46,12 @@ for j in json.load(sys.stdin).get("jobs", []):
 # the list records whole labels. Cheap before dear (the jobs' `estimated_particle_steps`, against a
 # 30% job): a 20% bed 0.6, a 50% one 2, the 0.5 mm wall (257,795 spheres) 1.1-3 in wall time
 # (RESULTS "The rough wall holds"), the balanced control 5, the reference control 25, a paper-1mm
-# job 12. The reference control goes before paper-1mm although it is dearer: the preset's
-# justification (issue 18 item 8) rests on it, and paper-1mm may end as a measured cost and a plan
-# (item 9). The preset is fast (docs/paper.md justifies it with the control sweeps); 15 rpm and
-# the defaults of the protocol otherwise (docs/protocol.md). p2-*: paper-2mm; p1-*: paper-1mm
-# (issue 18 item 9).
+# job 12. p2-grid2-s1 (1 each) repeats the seed-1 pair on a 2 mm mean-field grid, the check of
+# docs/paper.md statement 15 (the layer's thickness at the wall). The reference control goes
+# before paper-1mm although it is dearer: the preset's justification (issue 18 item 8) rests on
+# it, and paper-1mm may end as a measured cost and a plan (item 9). The preset is fast
+# (docs/paper.md justifies it with the control sweeps); 15 rpm and the defaults of the protocol
+# otherwise (docs/protocol.md). p2-*: paper-2mm; p1-*: paper-1mm (issue 18 item 9).
 sweeps() {
   local common="--d 2mm --rpm 15 --fidelity fast --threads $threads"
   cat <<EOF
@@ -65,6 +66,7 @@ p2-r6-s1 $common --fill 0.3 --roughness 6mm --seed 1
 p2-fill50-s1 $common --fill 0.5 --roughness 0,2mm --seed 1
 p2-r05-s1 $common --fill 0.3 --roughness 0.5mm --seed 1
 p2-control-balanced --d 2mm --rpm 15 --fidelity balanced --threads $threads --fill 0.3 --roughness 0 --seed 1
+p2-grid2-s1 $common --fill 0.3 --roughness 0,2mm --seed 1 --grid-cell 2mm
 p2-control-reference --d 2mm --rpm 15 --fidelity reference --threads $threads --fill 0.3 --roughness 0 --seed 1
 p1-main-s1 --d 1mm --rpm 15 --fidelity fast --threads $threads --fill 0.3 --roughness 0,1mm --seed 1
 EOF
