@@ -5,6 +5,7 @@
 #include <string>
 
 #include "common/sha256.h"
+#include "server/spec_validation.h"
 #include "server/xdmf.h"
 
 namespace dem {
@@ -41,8 +42,20 @@ Status CheckXdmfFor(const std::string& name) {
 
 Status DemServiceHandler::SubmitJob(const Caller& caller, const v1::SubmitJobRequest& req,
                                     v1::SubmitJobResponse* resp) {
-  const JobQueue::SubmitOptions options{req.new_run(), req.request_id(), req.sweep()};
+  JobQueue::SubmitOptions options{req.new_run(), req.request_id(), req.sweep()};
   if (req.validate_only()) {
+    std::vector<FieldViolation> bad;
+    if (req.batch_jobs_before() < 0)
+      bad.push_back(
+          {"batch_jobs_before",
+           "batch_jobs_before = " + std::to_string(req.batch_jobs_before()) + " must be >= 0"});
+    if (req.batch_particle_steps_before() < 0)
+      bad.push_back({"batch_particle_steps_before",
+                     "batch_particle_steps_before = " +
+                         std::to_string(req.batch_particle_steps_before()) + " must be >= 0"});
+    if (!bad.empty()) return InvalidSpec(std::move(bad));
+    options.batch_jobs_before = req.batch_jobs_before();
+    options.batch_particle_steps_before = req.batch_particle_steps_before();
     StatusOr<v1::DryRun> dry = queue_->DryRun(req.spec(), caller, options);
     if (!dry.ok()) return dry.status();
     *resp->mutable_dry_run() = std::move(*dry);

@@ -144,8 +144,13 @@ StatusOr<v1::DryRun> JobQueue::DryRun(const v1::JobSpec& spec, const Caller& cal
   std::lock_guard<std::mutex> lock(mu_);
   // A submission that would replay an earlier job queues nothing, so no quota can refuse it (a
   // rerun of a sweep whose own jobs fill the queue quota must not fail).
-  if (FindReplay(options.request_id, caller) == nullptr) {
-    if (Status q = CheckQuotas(a->job, caller, a->memory_breakdown); !q.ok()) return q;
+  if (const v1::Job* earlier = FindReplay(options.request_id, caller)) {
+    out.set_replays(earlier->id());
+  } else {
+    if (Status q = CheckQuotas(a->job, caller, a->memory_breakdown, options.batch_jobs_before,
+                               static_cast<double>(options.batch_particle_steps_before));
+        !q.ok())
+      return q;
   }
   const Throughput t = MeasuredThroughput(a->config.threads);
   out.set_particle_steps_per_second(t.particle_steps_per_second);
@@ -195,7 +200,8 @@ JobQueue::Throughput JobQueue::MeasuredThroughput(int threads) const {
 }
 
 Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller,
-                             const std::string& memory_breakdown) const {
+                             const std::string& memory_breakdown, int batch_jobs,
+                             double batch_steps) const {
   const QuotaOptions& q = options_.quotas;
   const double steps = static_cast<double>(job.estimated_particle_steps());
   if (q.max_job_particle_steps > 0 && steps > q.max_job_particle_steps) {
@@ -223,17 +229,24 @@ Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller,
     day += stopped ? static_cast<double>(j.progress().step()) * j.particle_count()
                    : static_cast<double>(j.estimated_particle_steps());
   }
-  if (q.max_queued_per_user > 0 && queued >= q.max_queued_per_user) {
+  // A batch's earlier points, in the words of the refusal.
+  auto batch = [](const std::string& what) {
+    return what.empty() ? std::string() : " and this batch's earlier points " + what + " more";
+  };
+  if (q.max_queued_per_user > 0 && queued + batch_jobs >= q.max_queued_per_user) {
     return ResourceExhausted("user " + caller.user + " has " + std::to_string(queued) +
-                             " jobs queued, the limit per user (demd --max-queued-per-user " +
+                             " jobs queued" +
+                             batch(batch_jobs > 0 ? std::to_string(batch_jobs) : "") +
+                             ", the limit per user (demd --max-queued-per-user " +
                              std::to_string(q.max_queued_per_user) + ")");
   }
-  if (q.max_user_particle_steps_per_day > 0 && day + steps > q.max_user_particle_steps_per_day) {
-    return ResourceExhausted("user " + caller.user + " has submitted " + Sci(day) +
-                             " particle-steps in the last 24 h; this job's " + Sci(steps) +
-                             " more would pass the limit per user per day of " +
-                             Sci(q.max_user_particle_steps_per_day) +
-                             " (demd --max-user-particle-steps-per-day)");
+  if (q.max_user_particle_steps_per_day > 0 &&
+      day + batch_steps + steps > q.max_user_particle_steps_per_day) {
+    return ResourceExhausted(
+        "user " + caller.user + " has submitted " + Sci(day) + " particle-steps in the last 24 h" +
+        batch(batch_steps > 0 ? Sci(batch_steps) : "") + "; this job's " + Sci(steps) +
+        " more would pass the limit per user per day of " + Sci(q.max_user_particle_steps_per_day) +
+        " (demd --max-user-particle-steps-per-day)");
   }
   return Status::Ok();
 }

@@ -90,6 +90,10 @@ class JobQueue {
     std::string request_id;
     // Sweep label (Job.sweep), for ListJobsRequest.sweep.
     std::string sweep;
+    // DryRun only: jobs and particle-steps that the caller's batch would queue before this one
+    // (SubmitJobRequest.batch_jobs_before), counted by the quotas as already queued.
+    int batch_jobs_before = 0;
+    int64_t batch_particle_steps_before = 0;
   };
   StatusOr<v1::Job> Submit(const v1::JobSpec& spec, const Caller& caller,
                            const SubmitOptions& options);
@@ -182,9 +186,10 @@ class JobQueue {
   // The entry of `id` if `caller` may see it. Requires mu_.
   StatusOr<std::shared_ptr<Entry>> Find(const std::string& id, const Caller& caller) const;
   // Quotas and the memory limit for a new job of `caller` (`memory_breakdown` names the terms of
-  // its estimate in the refusal). Requires mu_.
-  Status CheckQuotas(const v1::Job& job, const Caller& caller,
-                     const std::string& memory_breakdown) const;
+  // its estimate in the refusal), with `batch_jobs` / `batch_steps` more counted as queued (a
+  // dry run's SubmitOptions::batch_*). Requires mu_.
+  Status CheckQuotas(const v1::Job& job, const Caller& caller, const std::string& memory_breakdown,
+                     int batch_jobs = 0, double batch_steps = 0.0) const;
   // A job found RUNNING at start: the last server died during it. Counts the crash and requeues
   // it, or fails it at max_crashes.
   void RecoverCrashed(v1::Job& job);

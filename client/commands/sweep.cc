@@ -166,19 +166,31 @@ int RunSweep(Context& ctx, const SweepOptions& options) {
   } catch (const UsageError& e) {
     return Fail(ctx, e.what(), kExitUsage);
   }
-  // Everything validated first: a bad combination queues nothing.
+  // Everything validated first: a bad combination queues nothing. Each point's quotas are
+  // checked with the jobs that the points before it would queue (batch_*_before), so a sweep that
+  // fits its quotas only in part is refused here too.
   std::vector<dem::v1::SubmitJobResponse> dry(requests.size());
   double eta = 0.0;
+  int32_t jobs_before = 0;
+  int64_t steps_before = 0;
   for (size_t i = 0; i < requests.size(); ++i) {
     dem::v1::SubmitJobRequest r = requests[i];
     r.set_validate_only(true);
+    r.set_batch_jobs_before(jobs_before);
+    r.set_batch_particle_steps_before(steps_before);
     const grpc::Status status = SubmitWithRetry(ctx, r, &dry[i]);
     if (!status.ok()) {
       const std::string which =
           points[i].label.empty() ? "sweep" : "sweep (" + points[i].label + ")";
       return FailStatus(ctx, which + ", nothing queued", status);
     }
-    eta += dry[i].dry_run().eta_s();
+    const dem::v1::DryRun& d = dry[i].dry_run();
+    // A replayed or cached point queues nothing.
+    if (d.replays().empty() && (options.new_run || d.cached_from().empty())) {
+      ++jobs_before;
+      steps_before += d.estimated_particle_steps();
+    }
+    eta += d.eta_s();
   }
   SweepTally tally;
   for (size_t i = 0; i < requests.size(); ++i) {

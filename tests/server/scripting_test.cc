@@ -295,6 +295,73 @@ TEST(Scripting, SweepRerunIsNotRefusedByTheQuotaItsOwnJobsFill) {
   for (const v1::Job& j : ListAll(*stub)) Demctl(demd.address(), "cancel " + j.id());
 }
 
+// A sweep whose points together pass a quota is refused at validation, before any is queued:
+// each point's dry run counts the jobs of the points before it (batch_*_before).
+TEST(Scripting, SweepThatFitsItsQuotasOnlyInPartQueuesNothing) {
+  const std::string flags = std::string(kTinySweepFlags) + "--sample-revolutions 100 --fill 0.05 ";
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1, {"--max-queued-per-user", "3"});
+  ASSERT_GT(demd.port(), 0);
+  auto stub = Stub(demd);
+  // Four points under a queue quota of three: the fourth point's dry run counts the first three.
+  CommandResult four =
+      Demctl(demd.address(), "sweep --label four " + flags + "--seed 1,2,3,4 2>&1");
+  EXPECT_EQ(four.exit_code, 5) << four.out;
+  EXPECT_NE(four.out.find("sweep (seed=4), nothing queued"), std::string::npos) << four.out;
+  EXPECT_NE(four.out.find("has 0 jobs queued and this batch's earlier points 3 more"),
+            std::string::npos)
+      << four.out;
+  EXPECT_TRUE(ListAll(*stub).empty()) << "nothing queued";
+  // Points that replay earlier jobs count for nothing: with two queued (or one of them running),
+  // a sweep of those two and a third fits the quota of three.
+  ASSERT_EQ(Demctl(demd.address(), "sweep --label four " + flags + "--seed 1,2").exit_code, 0);
+  CommandResult again = Demctl(demd.address(), "sweep --label four " + flags + "--seed 1,2,3 2>&1");
+  EXPECT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_NE(again.out.find(": 1 jobs queued, 2 already there"), std::string::npos) << again.out;
+  EXPECT_EQ(ListAll(*stub).size(), 3u);
+
+  // The fields themselves: negative is INVALID_ARGUMENT naming the field.
+  v1::SubmitJobRequest req;
+  *req.mutable_spec() = testing::TinySpec();
+  req.set_validate_only(true);
+  req.set_batch_jobs_before(-1);
+  v1::SubmitJobResponse resp;
+  const grpc::Status bad = Submit(*stub, req, &resp);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("batch_jobs_before = -1 must be >= 0"), std::string::npos)
+      << bad.error_message();
+  for (const v1::Job& j : ListAll(*stub)) Demctl(demd.address(), "cancel " + j.id());
+}
+
+// The same for the daily particle-steps quota: room for one and a half points.
+TEST(Scripting, SweepPastTheDailyQuotaQueuesNothing) {
+  const std::string sweep = std::string("sweep --label day ") + kTinySweepFlags +
+                            "--sample-revolutions 100 --fill 0.05 --seed ";
+  int64_t estimate = 0;
+  {
+    testing::TempDir dir;
+    DemdProcess probe(dir / "data", 1);
+    ASSERT_GT(probe.port(), 0);
+    CommandResult dry = Demctl(probe.address(), sweep + "1 --dry-run --json");
+    ASSERT_EQ(dry.exit_code, 0) << dry.out;
+    v1::SubmitJobResponse r;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(dry.out, &r).ok()) << dry.out;
+    estimate = r.dry_run().estimated_particle_steps();
+  }
+  ASSERT_GT(estimate, 0);
+  testing::TempDir dir;
+  DemdProcess demd(dir / "data", 1,
+                   {"--max-user-particle-steps-per-day", std::to_string(estimate * 3 / 2)});
+  ASSERT_GT(demd.port(), 0);
+  CommandResult two = Demctl(demd.address(), sweep + "1,2 2>&1");
+  EXPECT_EQ(two.exit_code, 5) << two.out;
+  EXPECT_NE(two.out.find("sweep (seed=2), nothing queued"), std::string::npos) << two.out;
+  EXPECT_NE(two.out.find("this batch's earlier points"), std::string::npos) << two.out;
+  EXPECT_NE(two.out.find("--max-user-particle-steps-per-day"), std::string::npos) << two.out;
+  auto stub = Stub(demd);
+  EXPECT_TRUE(ListAll(*stub).empty()) << "nothing queued";
+}
+
 TEST(Scripting, WaitWatchJsonHintsAndCompletion) {
   testing::TempDir dir;
   DemdProcess demd(dir / "data", 1);

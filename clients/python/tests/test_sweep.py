@@ -3,7 +3,7 @@ import pytest
 
 import tumbler_dem
 from tumbler_dem import dem_pb2
-from conftest import tiny_spec
+from conftest import Demd, tiny_spec
 
 
 def test_dry_run_queues_nothing_and_matches_the_real_submission(client):
@@ -75,3 +75,25 @@ def test_sweep_rerun_returns_cancelled_jobs_and_requeue_queues_them_once(client)
     assert len(client.list(sweep="py-requeue")) == 3
     for j in twice:
         j.cancel()
+
+
+def test_sweep_that_fits_its_queue_quota_only_in_part_queues_nothing(tmp_path):
+    """Each point's dry run counts the jobs of the points before it, as demctl sweep does."""
+    server = Demd(tmp_path / "data", "--max-queued-per-user", "3", workers=1)
+    try:
+        with tumbler_dem.Client(server.address, token="") as c:
+            base = tiny_spec(sample_revolutions=100.0)
+            with pytest.raises(tumbler_dem.ResourceExhaustedError,
+                               match=r"\{'seed': 4\}\), nothing queued.*this batch's earlier "
+                                     r"points 3 more.*--max-queued-per-user 3"):
+                c.sweep("py-quota", base, seed=[1, 2, 3, 4])
+            assert c.list() == []
+            two = c.sweep("py-quota", base, seed=[1, 2])
+            # The replayed points count for nothing: the third point fits.
+            three = c.sweep("py-quota", base, seed=[1, 2, 3])
+            assert [j.id for j in three[:2]] == [j.id for j in two]
+            assert len(c.list()) == 3
+            for j in three:
+                j.cancel()
+    finally:
+        server.stop()

@@ -206,16 +206,24 @@ class Client:
             request.sweep = name
             requests.append(request)
         # The server checks every spec (validate_only, quotas included) before the first is
-        # queued, so that a combination out of range queues nothing.
+        # queued, so that a combination out of range queues nothing; each point's quotas with
+        # the jobs that the points before it would queue (as demctl sweep).
+        jobs_before, steps_before = 0, 0
         for request, combo in zip(requests, itertools.product(*(list(lists[k]) for k in keys))):
             check = dem_pb2.SubmitJobRequest()
             check.CopyFrom(request)
             check.validate_only = True
+            if "batch_jobs_before" in check.DESCRIPTOR.fields_by_name:  # an older proto's build
+                check.batch_jobs_before = jobs_before
+                check.batch_particle_steps_before = steps_before
             try:
-                self._submit(check)
+                dry = self._submit(check).dry_run
             except DemError as e:
                 e.message = f"sweep {name!r} ({dict(zip(keys, combo))}), nothing queued: {e.message}"
                 raise
+            if not getattr(dry, "replays", "") and not dry.cached_from:
+                jobs_before += 1
+                steps_before += dry.estimated_particle_steps
         return [Job(self, self._submit_point(request, requeue).job) for request in requests]
 
     def _submit_point(self, request, requeue: bool) -> dem_pb2.SubmitJobResponse:
