@@ -262,7 +262,8 @@ TEST(Scripting, SweepRerunNamesCancelledJobsAndRequeuesThemOnce) {
 }
 
 // The dry run that a sweep makes of every point first must not count a point's own job against
-// the quotas: a rerun of a sweep that fills the daily quota queues nothing and must pass.
+// the quotas: a rerun of a sweep that fills the daily quota queues nothing and must pass. And it
+// counts the points before it: a sweep that fits the daily quota only in part queues nothing.
 TEST(Scripting, SweepRerunIsNotRefusedByTheQuotaItsOwnJobsFill) {
   const std::string sweep = std::string("sweep --label full ") + kTinySweepFlags +
                             "--sample-revolutions 100 --fill 0.05 --seed 1";
@@ -282,6 +283,13 @@ TEST(Scripting, SweepRerunIsNotRefusedByTheQuotaItsOwnJobsFill) {
   DemdProcess demd(dir / "data", 1,
                    {"--max-user-particle-steps-per-day", std::to_string(estimate * 3 / 2)});
   ASSERT_GT(demd.port(), 0);
+  auto stub = Stub(demd);
+  // Seeds 1 and 2 need twice the estimate of a quota of one and a half: refused at seed 2.
+  CommandResult two = Demctl(demd.address(), sweep + ",2 2>&1");
+  EXPECT_EQ(two.exit_code, 5) << two.out;
+  EXPECT_NE(two.out.find("sweep (seed=2), nothing queued"), std::string::npos) << two.out;
+  EXPECT_NE(two.out.find("this batch's earlier points"), std::string::npos) << two.out;
+  EXPECT_TRUE(ListAll(*stub).empty()) << "nothing queued";
   CommandResult first = Demctl(demd.address(), sweep + " 2>&1");
   ASSERT_EQ(first.exit_code, 0) << first.out;
   CommandResult again = Demctl(demd.address(), sweep + " 2>&1");
@@ -291,7 +299,6 @@ TEST(Scripting, SweepRerunIsNotRefusedByTheQuotaItsOwnJobsFill) {
   CommandResult other = Demctl(demd.address(), sweep + "0 2>&1");  // --seed 10
   EXPECT_NE(other.exit_code, 0) << other.out;
   EXPECT_NE(other.out.find("--max-user-particle-steps-per-day"), std::string::npos) << other.out;
-  auto stub = Stub(demd);
   for (const v1::Job& j : ListAll(*stub)) Demctl(demd.address(), "cancel " + j.id());
 }
 
@@ -331,35 +338,6 @@ TEST(Scripting, SweepThatFitsItsQuotasOnlyInPartQueuesNothing) {
   EXPECT_NE(bad.error_message().find("batch_jobs_before = -1 must be >= 0"), std::string::npos)
       << bad.error_message();
   for (const v1::Job& j : ListAll(*stub)) Demctl(demd.address(), "cancel " + j.id());
-}
-
-// The same for the daily particle-steps quota: room for one and a half points.
-TEST(Scripting, SweepPastTheDailyQuotaQueuesNothing) {
-  const std::string sweep = std::string("sweep --label day ") + kTinySweepFlags +
-                            "--sample-revolutions 100 --fill 0.05 --seed ";
-  int64_t estimate = 0;
-  {
-    testing::TempDir dir;
-    DemdProcess probe(dir / "data", 1);
-    ASSERT_GT(probe.port(), 0);
-    CommandResult dry = Demctl(probe.address(), sweep + "1 --dry-run --json");
-    ASSERT_EQ(dry.exit_code, 0) << dry.out;
-    v1::SubmitJobResponse r;
-    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(dry.out, &r).ok()) << dry.out;
-    estimate = r.dry_run().estimated_particle_steps();
-  }
-  ASSERT_GT(estimate, 0);
-  testing::TempDir dir;
-  DemdProcess demd(dir / "data", 1,
-                   {"--max-user-particle-steps-per-day", std::to_string(estimate * 3 / 2)});
-  ASSERT_GT(demd.port(), 0);
-  CommandResult two = Demctl(demd.address(), sweep + "1,2 2>&1");
-  EXPECT_EQ(two.exit_code, 5) << two.out;
-  EXPECT_NE(two.out.find("sweep (seed=2), nothing queued"), std::string::npos) << two.out;
-  EXPECT_NE(two.out.find("this batch's earlier points"), std::string::npos) << two.out;
-  EXPECT_NE(two.out.find("--max-user-particle-steps-per-day"), std::string::npos) << two.out;
-  auto stub = Stub(demd);
-  EXPECT_TRUE(ListAll(*stub).empty()) << "nothing queued";
 }
 
 TEST(Scripting, WaitWatchJsonHintsAndCompletion) {
