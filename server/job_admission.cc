@@ -233,7 +233,8 @@ Status JobQueue::CheckQuotas(const v1::Job& job, const Caller& caller,
   auto batch = [](const std::string& what) {
     return what.empty() ? std::string() : " and this batch's earlier points " + what + " more";
   };
-  if (q.max_queued_per_user > 0 && queued + batch_jobs >= q.max_queued_per_user) {
+  if (q.max_queued_per_user > 0 &&
+      static_cast<int64_t>(queued) + batch_jobs >= q.max_queued_per_user) {
     return ResourceExhausted("user " + caller.user + " has " + std::to_string(queued) +
                              " jobs queued" +
                              batch(batch_jobs > 0 ? std::to_string(batch_jobs) : "") +
