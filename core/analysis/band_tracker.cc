@@ -160,6 +160,9 @@ void BandTracker::Visit(Archive& ar) {
   ar.Field("current_samples", current_samples_);
   ar.Field("current_time_sum", current_time_sum_);
   ar.Field("volume", volume_);
+  ar.CheckCount("band: tagged_count", tagged_count_);
+  ar.CheckCount("band: current_samples", current_samples_);
+  if (ar.loading() && current_index_ < -1) ar.Fail("band: current_index below -1");
   // The snapshots as one time array and one flat array of nz*nx values each.
   const size_t cells = static_cast<size_t>(n_) * n_;
   std::vector<double> times;

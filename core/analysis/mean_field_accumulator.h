@@ -44,6 +44,8 @@ class MeanFieldAccumulator {
     ar.Field("momentum", momentum_);
     ar.Field("volume", volume_);
     ar.Field("count", count_);
+    ar.CheckCount("mean_fields: snapshots", snapshots_);
+    ar.CheckCounts("mean_fields: count", count_);
     const size_t cells = static_cast<size_t>(n_) * n_ * n_;
     if (ar.loading() && (mass_.size() != cells || momentum_.size() != 3 * cells ||
                          volume_.size() != cells || count_.size() != cells))

@@ -112,6 +112,9 @@ class RecirculationTracker {
     ar.Field("count_from_s", count_from_s_);
     ar.Field("last_observation_s", last_s_);
     ar.Field("entries", entries_);
+    ar.CheckCount("recirculation: observations", observations_);
+    ar.CheckCounts("recirculation: intervals", intervals_);
+    ar.CheckCounts("recirculation: entries", entries_);
     const size_t n = in_layer_.size();
     if (ar.loading() &&
         (last_entry_s_.size() != n || exit_s_.size() != n || interval_sum_s_.size() != n ||

@@ -55,6 +55,27 @@ class Archive {
     value = static_cast<uint64_t>(v);
   }
 
+  // A restored count that the run goes on incrementing (steps, observations, entries): refused
+  // outside [0, kMaxCount] (64-bit) or [0, kMaxCount32] (32-bit), so that a damaged checkpoint
+  // cannot make an increment overflow. Both leave more room than any accepted job uses.
+  static constexpr int64_t kMaxCount = int64_t{1} << 53;
+  static constexpr int32_t kMaxCount32 = int32_t{1} << 30;
+  void CheckCount(const char* name, int64_t value) {
+    if (loading() && !(value >= 0 && value <= kMaxCount))
+      Fail(std::string(name) + " = " + std::to_string(value) + " out of range [0, 2^53]");
+  }
+  template <class T>
+  void CheckCounts(const char* name, const std::vector<T>& values) {
+    if (!loading()) return;
+    constexpr int64_t limit = sizeof(T) < sizeof(int64_t) ? kMaxCount32 : kMaxCount;
+    for (size_t k = 0; k < values.size(); ++k) {
+      const int64_t v = static_cast<int64_t>(values[k]);
+      if (v < 0 || v > limit)
+        return Fail(std::string(name) + "[" + std::to_string(k) + "] = " + std::to_string(v) +
+                    " out of range [0, " + std::to_string(limit) + "]");
+    }
+  }
+
   // Records an error found while restoring (the first one is kept).
   void Fail(const std::string& message) {
     if (error_.empty()) error_ = message;

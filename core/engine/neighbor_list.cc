@@ -128,6 +128,7 @@ const Vec3* FindHistory(const std::vector<uint32_t>& start, const std::vector<ui
 void NeighborList::Visit(Archive& ar, size_t n) {
   ar.Field("skin", skin_);
   ar.Field("builds", builds_);
+  ar.CheckCount("neighbor_list: builds", builds_);
   ar.Field("start", start_);
   ar.Field("j", j_);
   ar.Field("zeta", zeta_);

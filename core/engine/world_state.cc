@@ -57,6 +57,8 @@ void World::Visit(Archive& ar) {
   ar.Field("steps_since_build", steps_since_build_);
   ar.Field("max_radius", r_max_);
   ar.Field("max_overlap_ratio", max_overlap_ratio_);
+  ar.CheckCount("world: steps", steps_);
+  ar.CheckCount("world: steps_since_build", steps_since_build_);
   // The skin sets the lists' reach (the rough wall's grid is built for the widest): the scene's,
   // or with an adaptive skin one that SkinPolicy can choose.
   const bool skin_ok = config_.adaptive_skin

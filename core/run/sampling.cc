@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <utility>
 
 #include "core/run/step_driver.h"
@@ -32,7 +33,7 @@ BandOptions BandOptionsOf(const SimConfig& config) {
 
 SamplingAnalyzers::SamplingAnalyzers(const SimConfig& config, int64_t sample_steps,
                                      double window_start)
-    : config_(config), window_start_(window_start) {
+    : config_(config), sample_steps_(sample_steps), window_start_(window_start) {
   const OutputConfig& o = config.outputs;
   const double grid_cell = o.grid_cell > 0.0 ? o.grid_cell : 2.0 * config.d;
   if (o.mean_fields) fields_.emplace(config.tumbler_radius, grid_cell);
@@ -99,6 +100,16 @@ void SamplingAnalyzers::Visit(Archive& ar) {
   ar.Field("last_frame_end_s", last_frame_end_);
   ar.Field("kinetic_energy_sum_J", ke_sum_);
   ar.Field("kinetic_energy_count", ke_count_);
+  // Each counts steps or guard checks of the window, so none passes its length (a damaged
+  // checkpoint's would overflow as the window goes on).
+  const auto in_window = [&](int64_t v) { return v >= 0 && v <= sample_steps_ + 1; };
+  if (ar.loading() && !(in_window(sampled_) && in_window(check_index_) && in_window(ke_count_))) {
+    ar.Fail("sampling counters out of range (sampled " + std::to_string(sampled_) +
+            ", check_index " + std::to_string(check_index_) + ", kinetic_energy_count " +
+            std::to_string(ke_count_) + "; the window has " + std::to_string(sample_steps_) +
+            " steps)");
+    return;
+  }
   if (fields_) {
     ArchiveGroup g(ar, "mean_fields");
     fields_->Visit(ar);

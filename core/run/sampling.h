@@ -55,6 +55,7 @@ class SamplingAnalyzers {
   int64_t near_wall_every_ = 1;
   int64_t check_index_ = 0;
   int64_t sample_every_ = 1;
+  int64_t sample_steps_ = 0;  // the window's length, which bounds the counters of a checkpoint
   int64_t sampled_ = 0;
   double window_start_ = 0.0;
   double next_frame_ = 0.0;

@@ -67,6 +67,8 @@ void StepDriver::Visit(Archive& ar) {
   if (taken_ < 0 || chunk_done_ < 0 || chunk_done_ > kGuardInterval)
     ar.Fail("run: phase_steps " + std::to_string(taken_) + " or chunk_steps " +
             std::to_string(chunk_done_) + " out of range");
+  ar.CheckCount("run: phase_steps", taken_);
+  ar.CheckCount("run: total_steps", total_steps_);
   last_report_step_ = world_->step_count();
 }
 

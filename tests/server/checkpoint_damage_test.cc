@@ -173,6 +173,30 @@ TEST_F(CheckpointDamage, CountsAtTheEndsOfTheirTypeAreRefused) {
   EXPECT_NE(e.find("chunk_steps 201 out of range"), std::string::npos) << e;
 }
 
+// Found as a signed overflow (UBSan, 2026-12-24): the window's step counter of the analyzers,
+// restored as INT64_MAX, incremented at the next step (SamplingAnalyzers::OnStep).
+TEST_F(CheckpointDamage, SamplingCountersPastTheWindowAreRefused) {
+  Edit([](hid_t f) { SetInt64(f, "state/sampling", "sampled", INT64_MAX); });
+  std::string e = Resume();
+  EXPECT_NE(e.find("sampling counters out of range (sampled 9223372036854775807"),
+            std::string::npos)
+      << e;
+  SetUp();
+  Edit([](hid_t f) { SetInt64(f, "state/sampling", "check_index", -1); });
+  e = Resume();
+  EXPECT_NE(e.find("check_index -1"), std::string::npos) << e;
+  // The other counts that a run goes on incrementing (Archive::CheckCount).
+  SetUp();
+  Edit([](hid_t f) { SetInt64(f, "state/world", "steps", INT64_MAX); });
+  e = Resume();
+  EXPECT_NE(e.find("world: steps = 9223372036854775807 out of range"), std::string::npos) << e;
+  SetUp();
+  Edit([](hid_t f) { SetInt64(f, "state/sampling/band", "current_samples", INT64_MAX); });
+  e = Resume();
+  EXPECT_NE(e.find("band: current_samples = 9223372036854775807 out of range"), std::string::npos)
+      << e;
+}
+
 // Found as a stack-buffer-overflow: H5Aread wrote every element into room for one string.
 TEST_F(CheckpointDamage, AStringAttributeOfSeveralStringsIsRefused) {
   Edit([](hid_t f) {
