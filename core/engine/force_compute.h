@@ -81,9 +81,9 @@ struct BlockContacts {
   enum Column { kFx, kFy, kFz, kQx, kQy, kQz, kZx, kZy, kZz, kColumns };
 };
 
-// Pass 2 on a block: the contact law on c.count contacts, P's lanes at a time. The inputs of each
-// lane's contact are gathered into `in` (relative position and velocity, the rotation term, radii,
-// masses, history); lanes past the block's last contact repeat it and their results are not
+// Pass 2 on a block: the contact law on c.count contacts, P's lanes at a time. Each input (both
+// particles' positions, velocities, spins, radii and masses, the history) is gathered lane by lane
+// into a pack; lanes past the block's last contact repeat it and their results are not
 // scattered. Each lane's arithmetic is the same whatever the width, so the results are too.
 // Returns the largest overlap / (r_i + r_j).
 template <class P, class Evaluator>
@@ -95,40 +95,24 @@ template <class P, class Evaluator>
   double* __restrict out = c.out;
   P ratio = simd::Splat<P>(0.0);
   for (uint32_t k0 = 0; k0 < c.count; k0 += L) {
-    enum { kDx, kDy, kDz, kVx, kVy, kVz, kAx, kAy, kAz, kRi, kRj, kMi, kMj, kHx, kHy, kHz, kIn };
-    alignas(64) double in[kIn][L];
+    // The lanes' particle and entry indices, then each input gathered straight into a register
+    // (simd::GatherLanes): staging the inputs in an array of doubles and loading it as packs
+    // made every pack load wait for four scalar stores (a failed store-to-load forward).
+    alignas(64) uint32_t ii[L], jj[L], ss[L], i3[L], j3[L], s3[L];
     for (int l = 0; l < L; ++l) {
       const uint32_t k = std::min<uint32_t>(k0 + l, c.count - 1);
-      const size_t i = c.rows[k], s = c.entries[k], j = c.cols[s];
-      const double* xi = c.xs + 3 * i;
-      const double* xj = c.xs + 3 * j;
-      const double* vi = c.vs + 3 * i;
-      const double* vj = c.vs + 3 * j;
-      const double ri = c.rad[i], rj = c.rad[j];
-      in[kDx][l] = xi[0] - xj[0];
-      in[kDy][l] = xi[1] - xj[1];
-      in[kDz][l] = xi[2] - xj[2];
-      in[kVx][l] = vi[0] - vj[0];
-      in[kVy][l] = vi[1] - vj[1];
-      in[kVz][l] = vi[2] - vj[2];
-      in[kRi][l] = ri;
-      in[kRj][l] = rj;
-      in[kMi][l] = c.mass[i];
-      in[kMj][l] = c.mass[j];
-      if (kRot) {  // ri wi + rj wj, and the history
-        const double* wi = c.ws + 3 * i;
-        const double* wj = c.ws + 3 * j;
-        in[kAx][l] = ri * wi[0] + rj * wj[0];
-        in[kAy][l] = ri * wi[1] + rj * wj[1];
-        in[kAz][l] = ri * wi[2] + rj * wj[2];
-        in[kHx][l] = c.zeta[3 * s];
-        in[kHy][l] = c.zeta[3 * s + 1];
-        in[kHz][l] = c.zeta[3 * s + 2];
-      }
+      ii[l] = c.rows[k];
+      ss[l] = c.entries[k];
+      jj[l] = c.cols[ss[l]];
+      i3[l] = 3 * ii[l];
+      j3[l] = 3 * jj[l];
+      s3[l] = 3 * ss[l];
     }
-    using simd::Load;
-    const P d0 = Load<P>(in[kDx]), d1 = Load<P>(in[kDy]), d2 = Load<P>(in[kDz]);
-    const P mi = Load<P>(in[kMi]), mj = Load<P>(in[kMj]);
+    using simd::GatherLanes;
+    const P d0 = GatherLanes<P>(c.xs, i3) - GatherLanes<P>(c.xs, j3);
+    const P d1 = GatherLanes<P>(c.xs + 1, i3) - GatherLanes<P>(c.xs + 1, j3);
+    const P d2 = GatherLanes<P>(c.xs + 2, i3) - GatherLanes<P>(c.xs + 2, j3);
+    const P mi = GatherLanes<P>(c.mass, ii), mj = GatherLanes<P>(c.mass, jj);
     const P dist = simd::Sqrt(d0 * d0 + d1 * d1 + d2 * d2);
     // One division for both 1 / dist and m_eff = mi mj / (mi + mj).
     const P msum = mi + mj;
@@ -136,18 +120,22 @@ template <class P, class Evaluator>
     const P inv_dist = q * msum;
     const P m_eff = mi * mj * dist * q;
     const P nv[3] = {d0 * inv_dist, d1 * inv_dist, d2 * inv_dist};
-    const P rsum = Load<P>(in[kRi]) + Load<P>(in[kRj]);
+    const P r_i = GatherLanes<P>(c.rad, ii), r_j = GatherLanes<P>(c.rad, jj);
+    const P rsum = r_i + r_j;
     const P delta = rsum - dist;
-    P v[3] = {Load<P>(in[kVx]), Load<P>(in[kVy]), Load<P>(in[kVz])};
+    P v[3] = {GatherLanes<P>(c.vs, i3) - GatherLanes<P>(c.vs, j3),
+              GatherLanes<P>(c.vs + 1, i3) - GatherLanes<P>(c.vs + 1, j3),
+              GatherLanes<P>(c.vs + 2, i3) - GatherLanes<P>(c.vs + 2, j3)};
     P z[3] = {simd::Splat<P>(0.0), simd::Splat<P>(0.0), simd::Splat<P>(0.0)};
     if (kRot) {  // v -= (ri wi + rj wj) x n
-      const P a0 = Load<P>(in[kAx]), a1 = Load<P>(in[kAy]), a2 = Load<P>(in[kAz]);
-      v[0] -= a1 * nv[2] - a2 * nv[1];
-      v[1] -= a2 * nv[0] - a0 * nv[2];
-      v[2] -= a0 * nv[1] - a1 * nv[0];
-      z[0] = Load<P>(in[kHx]);
-      z[1] = Load<P>(in[kHy]);
-      z[2] = Load<P>(in[kHz]);
+      P a[3];
+      for (int e = 0; e < 3; ++e) {
+        a[e] = r_i * GatherLanes<P>(c.ws + e, i3) + r_j * GatherLanes<P>(c.ws + e, j3);
+        z[e] = GatherLanes<P>(c.zeta + e, s3);
+      }
+      v[0] -= a[1] * nv[2] - a[2] * nv[1];
+      v[1] -= a[2] * nv[0] - a[0] * nv[2];
+      v[2] -= a[0] * nv[1] - a[1] * nv[0];
     }
     P f[3], ft[3];
     eval(nv, delta, m_eff, v, z, f, ft);
@@ -284,12 +272,12 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
       if (kRot && b.torque.size() != n) b.torque.assign(n, Vec3::Zero());
     }
   }
-  const uint32_t* start = list.start_.data();
-  const uint32_t* cols = list.j_.data();
-  double* zeta = kRot ? Flat(list.zeta_) : nullptr;
-  uint8_t* touching = kRot ? list.touching_.data() : nullptr;
-  const double* xs = Flat(p.x);
-  const double* rad = p.radius.data();
+  const uint32_t* const start = list.start_.data();
+  const uint32_t* const cols = list.j_.data();
+  double* const zeta = kRot ? Flat(list.zeta_) : nullptr;
+  uint8_t* const touching = kRot ? list.touching_.data() : nullptr;
+  const double* const xs = Flat(p.x);
+  const double* const rad = p.radius.data();
   const double* vs = Flat(p.v);
   const double* ws = Flat(p.w);
   const double* mass = p.mass.data();
@@ -311,33 +299,42 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
     size_t hi = i1;
     // Pass 1 on rows [b0, b1) into `c`, and prefetches for passes 2 and 3.
     auto test_block = [&](size_t b0, size_t b1, Contacts& c) {
-      c.Reserve(start[b1] - start[b0]);
+      // Local copies of the captured arrays: a byte store (the touching flags) may alias any
+      // object, so through the closure the compiler reloaded every one of these pointers after
+      // each flag it wrote.
+      const double* const x = xs;
+      const double* const r = rad;
+      const uint32_t* const row_start = start;
+      const uint32_t* const col = cols;
+      uint8_t* const flag = touching;
+      double* const hist = zeta;
+      c.Reserve(row_start[b1] - row_start[b0]);
       uint32_t* __restrict rows = c.row.data();
       uint32_t* __restrict entries = c.entry.data();
       uint32_t nc = 0;
       for (size_t i = b0; i < b1; ++i) {
-        const double xi0 = xs[3 * i], xi1 = xs[3 * i + 1], xi2 = xs[3 * i + 2];
-        const double ri = rad[i];
-        const uint32_t s_end = start[i + 1];
-        for (uint32_t s = start[i]; s < s_end; ++s) {
-          const size_t j = cols[s];
-          const double* xj = xs + 3 * j;
+        const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
+        const double ri = r[i];
+        const uint32_t s_end = row_start[i + 1];
+        for (uint32_t s = row_start[i]; s < s_end; ++s) {
+          const size_t j = col[s];
+          const double* xj = x + 3 * j;
           const double d0 = xi0 - xj[0], d1 = xi1 - xj[1], d2 = xi2 - xj[2];
-          const double rs = ri + rad[j];
+          const double rs = ri + r[j];
           const uint32_t hit = d0 * d0 + d1 * d1 + d2 * d2 < rs * rs;
           rows[nc] = static_cast<uint32_t>(i);
           entries[nc] = s;
           nc += hit;
           if (kRot) {
-            const uint8_t was = touching[s];
-            touching[s] = static_cast<uint8_t>(hit);
-            if (was > hit) zeta[3 * s] = zeta[3 * s + 1] = zeta[3 * s + 2] = 0.0;
+            const uint8_t was = flag[s];
+            flag[s] = static_cast<uint8_t>(hit);
+            if (was > hit) hist[3 * s] = hist[3 * s + 1] = hist[3 * s + 2] = 0.0;
           }
         }
       }
       c.count = nc;
       for (uint32_t k = 0; k < nc; ++k) {
-        const size_t j = cols[entries[k]];
+        const size_t j = col[entries[k]];
         __builtin_prefetch(vs + 3 * j);
         __builtin_prefetch(mass + j);
         __builtin_prefetch((j < i1 ? fs : bf) + 3 * j, 1);

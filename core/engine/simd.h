@@ -13,6 +13,9 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <utility>
 
 #if defined(__AVX2__) || defined(__SSE2__)
 #include <immintrin.h>
@@ -64,6 +67,17 @@ inline P Load(const double* p) {
   P r;
   __builtin_memcpy(&r, p, sizeof(r));
   return r;
+}
+// P's lanes from base[idx[0]], base[idx[1]], ...: built in registers (loads and inserts), so that
+// a pack made of scattered doubles is not stored lane by lane and then reloaded whole.
+template <class P, size_t... Ls>
+[[gnu::always_inline]] inline P GatherLanesImpl(const double* base, const uint32_t* idx,
+                                                std::index_sequence<Ls...>) {
+  return P{base[idx[Ls]]...};
+}
+template <class P>
+[[gnu::always_inline]] inline P GatherLanes(const double* base, const uint32_t* idx) {
+  return GatherLanesImpl<P>(base, idx, std::make_index_sequence<sizeof(P) / sizeof(double)>());
 }
 inline void Store(double* p, Pack x) { __builtin_memcpy(p, &x, sizeof(x)); }
 inline double MaxLane(Pack x) {
