@@ -16,6 +16,9 @@
 # The first time, settling the 1 mm bed (490,000 particles) takes about 6 minutes on 2 cores and
 # each of its spin-ups about 10.
 set -euo pipefail
+# As demd sets it: otherwise the list build's OpenMP thread spins after each build on a core the
+# step's threads need (bench/RESULTS.md, "The law's inputs in registers").
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/build/scaling}
 mkdir -p "$work"

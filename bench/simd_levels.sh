@@ -10,6 +10,9 @@
 # Usage: bench/simd_levels.sh [WORK_DIR]  (env: STEP_BENCH, default build/bench/dem_step_bench;
 #        REPEAT, default 3; STEPS, default 1500)
 set -euo pipefail
+# As demd sets it: otherwise the list build's OpenMP thread spins after each build on a core the
+# step's threads need (bench/RESULTS.md, "The law's inputs in registers").
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 shopt -s inherit_errexit
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/build/simd_levels}

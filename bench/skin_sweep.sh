@@ -10,6 +10,9 @@
 #        TC and DT_FRACTION, default 5e-4 and 10, the fast preset; FRACTIONS, default
 #        "0.1 0.2 0.3 0.4 0.6"; STEPS, default 1500; ADAPTIVE=1 adds a run with the adaptive skin)
 set -euo pipefail
+# As demd sets it: otherwise the list build's OpenMP thread spins after each build on a core the
+# step's threads need (bench/RESULTS.md, "The law's inputs in registers").
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 shopt -s inherit_errexit
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/build/skin_sweep}

@@ -313,13 +313,15 @@ int main(int argc, char** argv) {
 
   const auto touching = world.TouchingPairs().size();
   const uint64_t hash = StateHash(world);
+  // Unset, libgomp spins after each list build on a core the step needs (demd sets passive).
+  const char* wait_policy = std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "";
   std::printf(
       "{\"n_bed\": %lld, \"n_wall\": %zu, \"d\": %g, \"roughness\": %g, \"threads\": %d, "
       "\"steps\": %ld, \"seconds\": %.4f, \"particle_steps_per_s\": %.4g, \"list_builds\": %lld, "
       "\"steps_per_build\": %.1f, \"list_pairs_per_particle\": %.3f, "
       "\"contacts_per_particle\": %.3f, \"peak_rss_above_base_bytes_per_particle\": %.1f, "
       "\"max_overlap_ratio\": %.4f, \"skin_at_end\": %.4g, \"simd\": \"%s\", "
-      "\"state_hash\": \"%016llx\"}\n",
+      "\"omp_wait_policy\": \"%s\", \"state_hash\": \"%016llx\"}\n",
       static_cast<long long>(n), world.wall_particle_count(), a.d, a.roughness, world.threads(),
       a.steps, secs, static_cast<double>(n) * static_cast<double>(a.steps) / secs,
       static_cast<long long>(builds), builds > 0 ? static_cast<double>(a.steps) / builds : 0.0,
@@ -327,7 +329,7 @@ int main(int argc, char** argv) {
       static_cast<double>(touching) / static_cast<double>(n),
       1024.0 * static_cast<double>(hwm - rss0) / static_cast<double>(n),
       world.TakeMaxOverlapRatio(), world.skin(),
-      std::string(SimdLevelName(world.simd_level())).c_str(),
+      std::string(SimdLevelName(world.simd_level())).c_str(), wait_policy,
       static_cast<unsigned long long>(hash));
   return 0;
 }

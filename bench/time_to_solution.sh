@@ -12,6 +12,9 @@
 #        bed_d0.002_f0.3_s1.bin (made when missing: about 10 minutes); STEPS, default 2000;
 #        ROUNDS, default 2; THREADS, default 2)
 set -euo pipefail
+# As demd sets it: otherwise the list build's OpenMP thread spins after each build on a core the
+# step's threads need (bench/RESULTS.md, "The law's inputs in registers").
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 shopt -s inherit_errexit
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/build/time_to_solution}
