@@ -3,7 +3,8 @@
 # bench-4mm (smooth) and bench-4mm-rough2 (2 mm wall particles) with `demd run` and with LAMMPS
 # (../shared/peers/lammps). Prints bed particle-steps per second in the rotating phase and the ratio.
 #
-# Usage: bench/throughput.sh [WORK_DIR]     (env: NRUN = timed steps, default 20000;
+# Usage: bench/throughput.sh [WORK_DIR]     (env: NRUN = timed steps, default 20000; REPEAT = runs
+#        of each program per scene, alternating, default 1;
 #        DEMD = a demd binary to time instead of building build/server/demd)
 # LAMMPS needs a settled bed: the script reuses WORK_DIR/final.data (e.g. from lammps_compare.sh)
 # or makes one (about 5 minutes on 2 quiet cores).
@@ -50,9 +51,21 @@ JSON
 
 cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
 echo "CPU: $cpu; $(nproc) cores; $(date -u +%F); commit $(git -C "$root" rev-parse --short HEAD)"
+# REPEAT > 1: the two programs alternate REPEAT times per scene (this host's rates move by 10-25%
+# between runs of one program), and a last row per scene gives the median of the ratios.
+repeat=${REPEAT:-1}
 printf "%-18s %16s %16s %8s\n" scene "demd p-steps/s" "LAMMPS p-steps/s" ratio
 for scene in smooth rough2; do
-  if [ $scene = smooth ]; then l=$(lammps_rate bench.in final.data); o=$(ours_rate 0)
-  else l=$(lammps_rate bench_rough.in rough2.data); o=$(ours_rate 0.002); fi
-  printf "%-18s %16.4g %16.4g %8.2f\n" "bench-4mm-$scene" "$o" "$l" "$(/usr/bin/python3 -c "print($o / $l)")"
+  ratios=()
+  for _ in $(seq "$repeat"); do
+    if [ $scene = smooth ]; then l=$(lammps_rate bench.in final.data); o=$(ours_rate 0)
+    else l=$(lammps_rate bench_rough.in rough2.data); o=$(ours_rate 0.002); fi
+    r=$(/usr/bin/python3 -c "print($o / $l)")
+    ratios+=("$r")
+    printf "%-18s %16.4g %16.4g %8.2f\n" "bench-4mm-$scene" "$o" "$l" "$r"
+  done
+  if [ "$repeat" -gt 1 ]; then
+    printf "%-18s %16s %16s %8.2f\n" "bench-4mm-$scene" "median of $repeat" "" \
+      "$(/usr/bin/python3 -c "import statistics, sys; print(statistics.median(map(float, sys.argv[1:])))" "${ratios[@]}")"
+  fi
 done
