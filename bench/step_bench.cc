@@ -314,7 +314,8 @@ int main(int argc, char** argv) {
   const auto touching = world.TouchingPairs().size();
   const uint64_t hash = StateHash(world);
   // Unset, libgomp spins after each list build on a core the step needs (demd sets passive).
-  const char* wait_policy = std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "";
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  const char* wait_policy = policy != nullptr ? policy : "";
   std::printf(
       "{\"n_bed\": %lld, \"n_wall\": %zu, \"d\": %g, \"roughness\": %g, \"threads\": %d, "
       "\"steps\": %ld, \"seconds\": %.4f, \"particle_steps_per_s\": %.4g, \"list_builds\": %lld, "
