@@ -49,7 +49,11 @@ for j in json.load(sys.stdin).get("jobs", []):
 # job 12. p2-grid2-s1 (1 each) repeats the seed-1 pair on a 2 mm mean-field grid, the check of
 # docs/paper.md statement 15 (the layer's thickness at the wall). The reference control goes
 # before paper-1mm although it is dearer: the preset's justification (issue 18 item 8) rests on
-# it, and paper-1mm may end as a measured cost and a plan (item 9). The preset is fast
+# it, and paper-1mm may end as a measured cost and a plan (item 9). p2-control-balanced-rough (5,
+# about 3 h of one core) repeats the balanced control on the 2 mm rough wall: whether the preset's
+# shift of the angle of repose depends on the wall decides docs/paper.md statement 17; it goes
+# before paper-1mm's rough job, which the session of 2026-12-25 cancelled while queued and
+# queued again behind it. The preset is fast
 # (docs/paper.md justifies it with the control sweeps); 15 rpm and the defaults of the protocol
 # otherwise (docs/protocol.md). p2-*: paper-2mm; p1-*: paper-1mm (issue 18 item 9).
 sweeps() {
@@ -68,6 +72,7 @@ p2-r05-s1 $common --fill 0.3 --roughness 0.5mm --seed 1
 p2-control-balanced --d 2mm --rpm 15 --fidelity balanced --threads $threads --fill 0.3 --roughness 0 --seed 1
 p2-grid2-s1 $common --fill 0.3 --roughness 0,2mm --seed 1 --grid-cell 2mm
 p2-control-reference --d 2mm --rpm 15 --fidelity reference --threads $threads --fill 0.3 --roughness 0 --seed 1
+p2-control-balanced-rough --d 2mm --rpm 15 --fidelity balanced --threads $threads --fill 0.3 --roughness 2mm --seed 1
 p1-main-s1 --d 1mm --rpm 15 --fidelity fast --threads $threads --fill 0.3 --roughness 0,1mm --seed 1
 EOF
 }

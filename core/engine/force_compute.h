@@ -176,16 +176,16 @@ class PairForceCompute {
   // Sets p.f and p.torque to the pair forces (the previous values are discarded) and returns the
   // largest overlap / (r_i + r_j) among touching pairs, on the threads of `team`. Then, still
   // inside the team's task and as soon as the pair forces of some of its rows are complete, each
-  // thread calls
-  // `rows_done(begin, end, &max_ratio)` on them, twice (two ranges that together cover its rows):
-  // the caller adds there what only touches those particles (wall contacts, the closing half kick)
-  // while they are in cache, without another fork and join.
+  // share calls `rows_done(begin, end, share, &max_ratio)` on them, twice (two ranges that together
+  // cover its rows): the caller adds there what only touches those particles (wall contacts, the
+  // closing half kick, the next step's drift) while they are in cache, without another fork and
+  // join.
   template <class Evaluator, class RowsDone>
   double Compute(const Evaluator& eval, NeighborList& list, Particles& p, ThreadTeam& team,
                  RowsDone&& rows_done);
   template <class Evaluator>
   double Compute(const Evaluator& eval, NeighborList& list, Particles& p, ThreadTeam& team) {
-    return Compute(eval, list, p, team, [](size_t, size_t, double*) {});
+    return Compute(eval, list, p, team, [](size_t, size_t, int, double*) {});
   }
 
   // Rows per block of the three-pass loop: small enough that a block's contacts and their results
@@ -419,7 +419,7 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
     } else {
       done_[t].epoch.store(epoch, std::memory_order_release);
     }
-    rows_done(split, i1, &max_ratio);
+    rows_done(split, i1, t, &max_ratio);
     for (int u = 0; u < t; ++u) {
       AwaitFlag(done_[u].epoch, epoch);
       Buffer& b = buffers_[u];
@@ -433,7 +433,7 @@ double PairForceCompute::Compute(const Evaluator& eval, NeighborList& list, Part
         }
       }
     }
-    rows_done(i0, split, &max_ratio);
+    rows_done(i0, split, t, &max_ratio);
     ratios[t] = max_ratio;
   });
   return *std::max_element(ratios.begin(), ratios.end());

@@ -25,17 +25,34 @@ class VelocityVerlet {
   double dt() const { return dt_; }
   const Vec3& gravity() const { return gravity_; }
 
-  // First half kick and drift; returns max |x - x_ref|^2. Plain restrict-qualified loops over the
-  // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
+  // First half kick and drift of all particles on the threads of `team`; returns max |x - x_ref|^2.
   // `work` (NeighborList::work_) splits the particles between threads as the force loop splits its
   // rows, so that each thread drifts the particles whose forces it computes and kicks next: their
   // cache lines stay in its core.
   template <bool kRotation>
   double KickDrift(Particles& p, const std::vector<Vec3>& x_ref, const std::vector<uint64_t>& work,
                    ThreadTeam& team) const {
+    const size_t n = p.size();
+    assert(work.size() == n + 1);                   // World builds the list before the first step
+    std::vector<double> partial(team.size(), 0.0);  // each share's largest displacement
+    team.Run([&](int share, int shares) {
+      size_t b, e;
+      BalancedShare(work, n, share, shares, &b, &e);
+      partial[share] = KickDriftRange<kRotation>(p, x_ref, b, e);
+    });
+    return *std::max_element(partial.begin(), partial.end());
+  }
+
+  // The first half kick and drift of particles [begin, end); returns their max |x - x_ref|^2.
+  // KickDrift runs it on each share, and World::Run inside the force loop of the step before,
+  // right after the closing kick of the same rows (while they are in cache): one compiled body for
+  // both, so that the two orders give the same bits. Plain restrict-qualified loops over the
+  // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
+  template <bool kRotation>
+  [[gnu::noinline]] double KickDriftRange(Particles& p, const std::vector<Vec3>& x_ref,
+                                          size_t begin, size_t end) const {
     const double h = 0.5 * dt_, dt = dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
-    const size_t n = p.size();
     double* __restrict x = Flat(p.x);
     double* __restrict v = Flat(p.v);
     double* __restrict w = Flat(p.w);
@@ -44,37 +61,31 @@ class VelocityVerlet {
     const double* __restrict xr = Flat(x_ref);
     const double* __restrict im = p.inv_mass.data();
     const double* __restrict ii = p.inv_inertia.data();
-    assert(work.size() == n + 1);                   // World builds the list before the first step
-    std::vector<double> partial(team.size(), 0.0);  // each thread's largest displacement
-    team.Run([&](int thread, int threads) {
-      size_t b, e;
-      BalancedShare(work, n, thread, threads, &b, &e);
-      double max_d2 = 0.0;
+    const int64_t b = static_cast<int64_t>(begin), e = static_cast<int64_t>(end);
+    double max_d2 = 0.0;
 #pragma omp simd reduction(max : max_d2)
-      for (size_t i = b; i < e; ++i) {
-        const double hm = h * im[i];
-        const double v0 = v[3 * i] + hm * f[3 * i] + h * g0;
-        const double v1 = v[3 * i + 1] + hm * f[3 * i + 1] + h * g1;
-        const double v2 = v[3 * i + 2] + hm * f[3 * i + 2] + h * g2;
-        v[3 * i] = v0;
-        v[3 * i + 1] = v1;
-        v[3 * i + 2] = v2;
-        x[3 * i] += dt * v0;
-        x[3 * i + 1] += dt * v1;
-        x[3 * i + 2] += dt * v2;
-        if (kRotation) {
-          const double hi = h * ii[i];
-          w[3 * i] += hi * t[3 * i];
-          w[3 * i + 1] += hi * t[3 * i + 1];
-          w[3 * i + 2] += hi * t[3 * i + 2];
-        }
-        const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
-                     d2 = x[3 * i + 2] - xr[3 * i + 2];
-        max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
+    for (int64_t i = b; i < e; ++i) {
+      const double hm = h * im[i];
+      const double v0 = v[3 * i] + hm * f[3 * i] + h * g0;
+      const double v1 = v[3 * i + 1] + hm * f[3 * i + 1] + h * g1;
+      const double v2 = v[3 * i + 2] + hm * f[3 * i + 2] + h * g2;
+      v[3 * i] = v0;
+      v[3 * i + 1] = v1;
+      v[3 * i + 2] = v2;
+      x[3 * i] += dt * v0;
+      x[3 * i + 1] += dt * v1;
+      x[3 * i + 2] += dt * v2;
+      if (kRotation) {
+        const double hi = h * ii[i];
+        w[3 * i] += hi * t[3 * i];
+        w[3 * i + 1] += hi * t[3 * i + 1];
+        w[3 * i + 2] += hi * t[3 * i + 2];
       }
-      partial[thread] = max_d2;
-    });
-    return *std::max_element(partial.begin(), partial.end());
+      const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
+                   d2 = x[3 * i + 2] - xr[3 * i + 2];
+      max_d2 = std::max(max_d2, d0 * d0 + d1 * d1 + d2 * d2);
+    }
+    return max_d2;
   }
 
   // Second half kick with the forces at the new positions, on particles [begin, end): World runs

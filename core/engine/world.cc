@@ -107,33 +107,49 @@ void World::Rebuild(double max_d2) {
 
 void World::Step() {
   if (friction_) {
-    StepImpl<true>();
+    StepImpl<true>(false);
   } else {
-    StepImpl<false>();
+    StepImpl<false>(false);
+  }
+}
+
+void World::Run(int64_t steps) {
+  for (int64_t s = 0; s < steps; ++s) {
+    if (friction_) {
+      StepImpl<true>(s + 1 < steps);
+    } else {
+      StepImpl<false>(s + 1 < steps);
+    }
   }
 }
 
 template <bool kFriction>
-void World::StepImpl() {
+void World::StepImpl(bool drift_next) {
   if (!ready_) Prepare();
-  const double d2 =
-      integrator_.KickDrift<kFriction>(p_, list_.reference_positions(), list_.work_, team());
+  double d2;
+  if (drifted_) {  // by the step before, inside Run
+    d2 = drifted_d2_;
+    drifted_ = false;
+  } else {
+    d2 = integrator_.KickDrift<kFriction>(p_, list_.reference_positions(), list_.work_, team());
+  }
   theta_ += omega_ * config_.dt;
   time_ += config_.dt;
   ++steps_since_build_;
   if (list_.NeedsRebuild(d2) || (rough_ && rough_->NeedsRebuild(p_, theta_, &team()))) Rebuild(d2);
-  ComputeForces<kFriction, true>();
+  ComputeForces<kFriction, true>(drift_next);
   ++steps_;
 }
 
 template <bool kFriction, bool kKick>
-void World::ComputeForces() {
+void World::ComputeForces(bool drift_next) {
   const double dt = config_.dt;
   LinearSpringDashpot<kFriction> eval{pair_params_, dt};
   const Vec3 omega(omega_, 0.0, 0.0);
   // Walls after the pair reduction, on each thread's own rows: a wall contact touches only its
   // particle, so the threads write disjoint entries; then the closing half kick of those rows.
-  auto rows_done = [&](size_t i0, size_t i1, double* max_ratio) {
+  if (drift_next) share_d2_.assign(team().size(), 0.0);
+  auto rows_done = [&](size_t i0, size_t i1, int share, double* max_ratio) {
     if (smooth_) {
       const std::vector<uint32_t>& c = smooth_->candidates;
       const size_t b = std::lower_bound(c.begin(), c.end(), i0) - c.begin();
@@ -149,9 +165,20 @@ void World::ComputeForces() {
     for (PlaneWall& plane : planes_)
       plane.AddForces<kFriction>(wall_params_, dt, i0, i1, p_, max_ratio);
     if (kKick) integrator_.KickRange<kFriction>(p_, i0, i1);
+    if (kKick && drift_next) {
+      // The next step's first kick and drift: these rows are complete (their forces final), and no
+      // other share reads their positions or velocities any more (PairForceCompute::Compute).
+      const double d2 =
+          integrator_.KickDriftRange<kFriction>(p_, list_.reference_positions(), i0, i1);
+      share_d2_[share] = std::max(share_d2_[share], d2);
+    }
   };
   const double ratio = pairs_.Compute(eval, list_, p_, team(), rows_done);
   max_overlap_ratio_ = std::max(max_overlap_ratio_, ratio);
+  if (kKick && drift_next) {
+    drifted_d2_ = *std::max_element(share_d2_.begin(), share_d2_.end());
+    drifted_ = true;
+  }
 }
 
 double World::KineticEnergy() const {

@@ -11,6 +11,7 @@
 // same trajectory with a team of its own; a rough wall's fixed particles are shared).
 #pragma once
 
+#include <cassert>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -71,12 +72,19 @@ class World {
     ready_ = false;
   }
 
+  // One step; the state is then that of a whole step (positions, velocities and forces at the
+  // same time).
   void Step();
-  void Run(int64_t steps) {
-    for (int64_t s = 0; s < steps; ++s) Step();
-  }
+  // `steps` steps, the same bits as as many Step() calls: between two of them the next step's first
+  // half kick and drift run inside this step's force loop, on each share's rows right after their
+  // closing kick, while they are in cache (no pass of its own over the particles, one fork and join
+  // fewer per step); only the last step ends whole.
+  void Run(int64_t steps);
 
-  const Particles& particles() const { return p_; }
+  const Particles& particles() const {
+    assert(!drifted_);  // never inside Run
+    return p_;
+  }
   // For tests that set a state directly; forces and lists are recomputed before the next step.
   Particles& mutable_particles() {
     ready_ = false;
@@ -138,11 +146,15 @@ class World {
   // `max_d2`: the largest squared displacement since the last build, when a step asks for the
   // build (the adaptive skin's measurement); < 0 otherwise.
   void Rebuild(double max_d2 = -1.0);
+  // One step; `drift_next`: the next step follows at once (Run), so drift it inside this one's
+  // force loop.
   template <bool kFriction>
-  void StepImpl();
-  // Forces at the current positions; with kKick also the closing half kick of the step.
+  void StepImpl(bool drift_next);
+  // Forces at the current positions; with kKick also the closing half kick of the step, and with
+  // `drift_next` the next step's first half kick and drift (their largest squared displacement
+  // from the list's reference positions goes to drifted_d2_).
   template <bool kFriction, bool kKick>
-  void ComputeForces();
+  void ComputeForces(bool drift_next = false);
 
   // The threads of the step, started at the first use and never shared: a copy starts its own, an
   // assignment keeps the threads it has (team() replaces them if the thread count changed).
@@ -179,6 +191,11 @@ class World {
   bool ready_ = false;         // lists match the scene
   bool forces_valid_ = false;  // p_.f / torque hold the forces of the current state
   double max_overlap_ratio_ = 0.0;
+  // Inside Run only: the next step's kick and drift are done, and this is their largest squared
+  // displacement.
+  bool drifted_ = false;
+  double drifted_d2_ = 0.0;
+  std::vector<double> share_d2_;  // per share of the force loop, reduced into drifted_d2_
 };
 
 }  // namespace dem

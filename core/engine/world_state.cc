@@ -2,6 +2,7 @@
 // -ffp-contract=fast (GCC's default) the compiler's choice of fused multiply-adds in world.cc can
 // follow from whatever else that file holds, so code added there changed the step's bits (the
 // state hash of dem_step_bench, measured). The step's file stays as it was.
+#include <cassert>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -37,6 +38,7 @@ void CheckParticles(Archive& ar, const Particles& scene, const Particles& p) {
 }  // namespace
 
 void World::Visit(Archive& ar) {
+  assert(!drifted_);  // a step boundary, never inside Run
   const size_t n_before = p_.size();
   // What the scene fixes, to check the restored values against.
   Particles scene;

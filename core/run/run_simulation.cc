@@ -247,7 +247,7 @@ Status JobRun::Settle() {
   const double rest_energy = kRestFraction * SphereMass(config_.density, config_.d) * kGravity *
                              config_.d * static_cast<double>(scene_.bed_particles);
   Status s = driver_->Advance(
-      RunPhase::kSettling, settle_steps_, [] {}, [](double) {},
+      RunPhase::kSettling, settle_steps_, [](int64_t) { return kNoObservation; }, [](double) {},
       [&](double ke) { return world_.time() >= fall_time && ke < rest_energy; });
   if (!s.ok()) return s;
   settle_time_ = world_.time();
@@ -275,7 +275,8 @@ Status JobRun::WarmUp() {
   world_.SetTumblerAngularVelocity(config_.omega());
   driver_->set_rotation_start(settle_time_);
   return driver_->Advance(
-      RunPhase::kWarmup, warm_steps_, [] {}, [](double) {}, [](double) { return false; });
+      RunPhase::kWarmup, warm_steps_, [](int64_t) { return kNoObservation; }, [](double) {},
+      [](double) { return false; });
 }
 
 Status JobRun::Sample() {
@@ -286,7 +287,7 @@ Status JobRun::Sample() {
   }
   const Clock::time_point start = Clock::now();
   Status s = driver_->Advance(
-      RunPhase::kSampling, sample_steps_, [&] { analyzers_->OnStep(world_); },
+      RunPhase::kSampling, sample_steps_, [&](int64_t n) { return analyzers_->OnSteps(world_, n); },
       [&](double ke) { analyzers_->OnCheck(world_, ke, observer_); }, [](double) { return false; });
   if (!s.ok()) return s;
   SaveCheckpoint();  // the window complete: a resume from here only builds the result

@@ -1,6 +1,7 @@
 #include "core/run/sampling.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -51,11 +52,16 @@ SamplingAnalyzers::SamplingAnalyzers(const SimConfig& config, int64_t sample_ste
   last_frame_end_ = window_start;
 }
 
-void SamplingAnalyzers::OnStep(const World& world) {
-  if (++sampled_ % sample_every_ != 0) return;
-  if (fields_) fields_->Accumulate(world.particles());
-  if (recirculation_) recirculation_->Observe(world.particles(), world.time());
-  if (band_) band_->Observe(world.particles(), world.time());
+int64_t SamplingAnalyzers::OnSteps(const World& world, int64_t steps) {
+  const int64_t due = sample_every_ - sampled_ % sample_every_;
+  assert(steps <= due);
+  sampled_ += steps;
+  if (steps == due) {
+    if (fields_) fields_->Accumulate(world.particles());
+    if (recirculation_) recirculation_->Observe(world.particles(), world.time());
+    if (band_) band_->Observe(world.particles(), world.time());
+  }
+  return sample_every_ - sampled_ % sample_every_;
 }
 
 void SamplingAnalyzers::OnCheck(const World& world, double kinetic_energy, RunObserver* observer) {

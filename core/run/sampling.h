@@ -28,8 +28,10 @@ class SamplingAnalyzers {
   // `sample_steps`: the window's length in steps; `window_start`: its start, s.
   SamplingAnalyzers(const SimConfig& config, int64_t sample_steps, double window_start);
 
-  // After every step of the window (every dt_fraction-th one is observed: once per tc).
-  void OnStep(const World& world);
+  // After `steps` more steps of the window (every dt_fraction-th one is observed: once per tc);
+  // returns how many steps may run before the next observation (StepDriver::Advance runs them in
+  // one World::Run). `steps` never passes an observation.
+  int64_t OnSteps(const World& world, int64_t steps);
   // After every guard check: the kinetic energy, near-wall snapshots, a frame when one is due.
   void OnCheck(const World& world, double kinetic_energy, RunObserver* observer);
   // A last frame at the window's end, whose values are the final observables.

@@ -17,6 +17,11 @@
 namespace dem {
 
 constexpr int kGuardInterval = 200;  // steps between guard checks, stop polls, progress
+// The most steps run in one World::Run (each but the last drifts the next inside its force
+// loop): a drain request waits at most this long.
+constexpr int64_t kMaxRunSteps = 16;
+// What `each_steps` returns when nothing of the phase reads the World between guard checks.
+constexpr int64_t kNoObservation = kGuardInterval;
 
 using Clock = std::chrono::steady_clock;
 
@@ -35,26 +40,31 @@ class StepDriver {
         start_(Clock::now()),
         last_report_(start_) {}
 
-  // Runs up to `max_steps` steps of `phase`, calling `each_step()` after every step and
-  // `each_check(kinetic_energy)` after every guard check; stops early when `done(kinetic_energy)`
-  // returns true at a check. After each check (the only moments a job can be saved and resumed
-  // exactly) a due checkpoint is taken, then the stop request polled. A phase that a resumed job
-  // was saved in continues from the saved step. Errors: kAborted from a guard, kCancelled on a
-  // stop request.
-  template <class EachStep, class EachCheck, class Done>
-  Status Advance(RunPhase phase, int64_t max_steps, EachStep&& each_step, EachCheck&& each_check,
+  // Runs up to `max_steps` steps of `phase`, calling `each_steps(n)` after every n steps (and once
+  // with n = 0 before the first): it returns how many steps may run before it next reads the World
+  // (>= 1), and the steps up to there run in one World::Run, up to kMaxRunSteps.
+  // `each_check(kinetic_energy)` runs after every guard check; stops early when
+  // `done(kinetic_energy)` returns true at a check. After each check (the only moments a job can be
+  // saved and resumed exactly) a due checkpoint is taken, then the stop request polled. A phase
+  // that a resumed job was saved in continues from the saved step. Errors: kAborted from a guard,
+  // kCancelled on a stop request.
+  template <class EachSteps, class EachCheck, class Done>
+  Status Advance(RunPhase phase, int64_t max_steps, EachSteps&& each_steps, EachCheck&& each_check,
                  Done&& done) {
     int64_t taken = phase == phase_ ? taken_ : 0;
     int64_t first = phase == phase_ ? chunk_done_ : 0;  // a chunk cut by a drain goes on
     phase_ = phase;
     taken_ = taken;
     Report(true);
+    int64_t free_steps = each_steps(int64_t{0});
     while (taken < max_steps) {
       const int64_t chunk = std::min<int64_t>(kGuardInterval, max_steps - taken);
-      for (int64_t s = first; s < chunk; ++s) {
-        world_->Step();
-        each_step();
-        if (observer_ != nullptr && observer_->DrainRequested()) return Drain(s + 1);
+      for (int64_t s = first; s < chunk;) {
+        const int64_t run = std::min({chunk - s, free_steps, kMaxRunSteps});
+        world_->Run(run);
+        s += run;
+        free_steps = each_steps(run);
+        if (observer_ != nullptr && observer_->DrainRequested()) return Drain(s);
       }
       first = 0;
       chunk_done_ = 0;

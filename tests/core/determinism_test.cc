@@ -29,7 +29,10 @@ std::vector<double> Flatten(const World& w) {
   return out;
 }
 
-std::vector<double> RunPile(int threads, SimdLevel simd = SimdLevel::kAuto) {
+// `one_by_one`: Step() 300 times instead of Run(300), which drifts each next step inside the
+// force loop of the step before (World::Run).
+std::vector<double> RunPile(int threads, SimdLevel simd = SimdLevel::kAuto,
+                            bool one_by_one = false) {
   WorldConfig c;
   c.threads = threads;
   c.simd = simd;
@@ -45,7 +48,12 @@ std::vector<double> RunPile(int threads, SimdLevel simd = SimdLevel::kAuto) {
     if (x.norm() > R - 0.001) continue;
     w.AddParticle(x, Vec3(Uniform01(rng) - 0.5, 0.0, 0.0), 0.0015 * (0.95 + 0.1 * Uniform01(rng)));
   }
-  w.Run(300);
+  if (one_by_one) {
+    for (int s = 0; s < 300; ++s) w.Step();
+  } else {
+    w.Run(300);
+  }
+  EXPECT_GT(w.list_builds(), 3);  // the steps cross rebuilds (and re-sorts)
   return Flatten(w);
 }
 
@@ -63,6 +71,16 @@ TEST(DeterminismTest, SameThreadsGiveBitIdenticalArrays) {
   for (size_t k = 0; k < one_a.size(); k += 9)
     worst = std::max(worst, std::abs(one_a[k] - two_a[k]));
   EXPECT_LT(worst, 1e-9);
+}
+
+// Run(n) drifts each next step inside the step before, Step() in a pass of its own: the same
+// arithmetic on each particle, so the same bits at every thread count.
+TEST(DeterminismTest, RunGivesTheBitsOfSingleSteps) {
+  for (int threads : {1, 2, 3}) {
+    EXPECT_TRUE(BitIdentical(RunPile(threads, SimdLevel::kAuto, true),
+                             RunPile(threads, SimdLevel::kAuto, false)))
+        << threads << " threads";
+  }
 }
 
 // The 4- and 8-lane laws (core/engine/simd_level.h) do the same arithmetic per contact, and the

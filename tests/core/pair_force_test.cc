@@ -186,9 +186,13 @@ TEST(PairForceTest, RowsDoneSeesEachRowOnceWithItsFinalForce) {
     std::vector<Vec3> seen_f(p.size()), seen_t(p.size());
     std::mutex mu;
     int ranges = 0;
-    pairs.Compute(eval, list, p, team, [&](size_t b, size_t e, double*) {
+    pairs.Compute(eval, list, p, team, [&](size_t b, size_t e, int share, double*) {
       std::lock_guard<std::mutex> lock(mu);
       ++ranges;
+      // The share's index is its rows' (the drift after the closing kick relies on it).
+      size_t s0, s1;
+      BalancedShare(list.work_, p.size(), share, threads, &s0, &s1);
+      EXPECT_TRUE(s0 <= b && e <= s1) << threads << " " << share << " " << b << " " << e;
       for (size_t k = b; k < e; ++k) {
         ++calls_on[k];
         seen_f[k] = p.f[k];

@@ -174,7 +174,7 @@ TEST_F(CheckpointDamage, CountsAtTheEndsOfTheirTypeAreRefused) {
 }
 
 // Found as a signed overflow (UBSan, 2026-12-24): the window's step counter of the analyzers,
-// restored as INT64_MAX, incremented at the next step (SamplingAnalyzers::OnStep).
+// restored as INT64_MAX, advanced at the next step (SamplingAnalyzers::OnSteps).
 TEST_F(CheckpointDamage, SamplingCountersPastTheWindowAreRefused) {
   Edit([](hid_t f) { SetInt64(f, "state/sampling", "sampled", INT64_MAX); });
   std::string e = Resume();
