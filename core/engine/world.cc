@@ -164,13 +164,15 @@ void World::ComputeForces(bool drift_next) {
     }
     for (PlaneWall& plane : planes_)
       plane.AddForces<kFriction>(wall_params_, dt, i0, i1, p_, max_ratio);
-    if (kKick) integrator_.KickRange<kFriction>(p_, i0, i1);
     if (kKick && drift_next) {
-      // The next step's first kick and drift: these rows are complete (their forces final), and no
-      // other share reads their positions or velocities any more (PairForceCompute::Compute).
+      // The closing kick, then the next step's first kick and drift: these rows are complete
+      // (their forces final), and no other share reads their positions or velocities any more
+      // (PairForceCompute::Compute).
       const double d2 =
-          integrator_.KickDriftRange<kFriction>(p_, list_.reference_positions(), i0, i1);
+          integrator_.KickKickDriftRange<kFriction>(p_, list_.reference_positions(), i0, i1);
       share_d2_[share] = std::max(share_d2_[share], d2);
+    } else if (kKick) {
+      integrator_.KickRange<kFriction>(p_, i0, i1);
     }
   };
   const double ratio = pairs_.Compute(eval, list_, p_, team(), rows_done);
