@@ -6,8 +6,8 @@
 // see the half-step velocities, as in LAMMPS. The drift also returns the largest squared
 // displacement since the neighbour list was built, so the rebuild test costs no extra pass over the
 // particles. Every multiply-add is an explicit std::fma: with -ffp-contract=fast the compiler would
-// choose which ones to fuse per loop, and the fused kick of World::Run (KickKickDriftRange) must
-// give the bits of the two kicks it replaces.
+// choose which ones to fuse per loop, and the two kicks in one loop of World::Run
+// (KickDriftRange<., 2>) must give the bits of the separate passes they replace.
 #pragma once
 
 #include <algorithm>
@@ -47,12 +47,15 @@ class VelocityVerlet {
   }
 
   // The first half kick and drift of particles [begin, end); returns their max |x - x_ref|^2.
-  // KickDrift runs it on each share (World::Run fuses it with the closing kick of the step before,
-  // KickKickDriftRange). Plain restrict-qualified loops over the
+  // kKicks = 2: the closing kick of the step before first, in the same loop (World::Run, inside
+  // that step's force loop), so that v and w are loaded and stored once; each kick the same fused
+  // multiply-adds as KickRange, so the bits are those of the separate passes
+  // (DeterminismTest.RunGivesTheBitsOfSingleSteps). Plain restrict-qualified loops over the
   // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
-  template <bool kRotation>
+  template <bool kRotation, int kKicks = 1>
   [[gnu::noinline]] double KickDriftRange(Particles& p, const std::vector<Vec3>& x_ref,
                                           size_t begin, size_t end) const {
+    static_assert(kKicks == 1 || kKicks == 2);
     const double h = 0.5 * dt_, dt = dt_;
     const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
     double* __restrict x = Flat(p.x);
@@ -68,55 +71,12 @@ class VelocityVerlet {
 #pragma omp simd reduction(max : max_d2)
     for (int64_t i = b; i < e; ++i) {
       const double hm = h * im[i];
-      const double v0 = std::fma(h, g0, std::fma(hm, f[3 * i], v[3 * i]));
-      const double v1 = std::fma(h, g1, std::fma(hm, f[3 * i + 1], v[3 * i + 1]));
-      const double v2 = std::fma(h, g2, std::fma(hm, f[3 * i + 2], v[3 * i + 2]));
-      v[3 * i] = v0;
-      v[3 * i + 1] = v1;
-      v[3 * i + 2] = v2;
-      x[3 * i] = std::fma(dt, v0, x[3 * i]);
-      x[3 * i + 1] = std::fma(dt, v1, x[3 * i + 1]);
-      x[3 * i + 2] = std::fma(dt, v2, x[3 * i + 2]);
-      if (kRotation) {
-        const double hi = h * ii[i];
-        w[3 * i] = std::fma(hi, t[3 * i], w[3 * i]);
-        w[3 * i + 1] = std::fma(hi, t[3 * i + 1], w[3 * i + 1]);
-        w[3 * i + 2] = std::fma(hi, t[3 * i + 2], w[3 * i + 2]);
+      double v0 = v[3 * i], v1 = v[3 * i + 1], v2 = v[3 * i + 2];
+      for (int k = 0; k < kKicks; ++k) {
+        v0 = std::fma(h, g0, std::fma(hm, f[3 * i], v0));
+        v1 = std::fma(h, g1, std::fma(hm, f[3 * i + 1], v1));
+        v2 = std::fma(h, g2, std::fma(hm, f[3 * i + 2], v2));
       }
-      const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
-                   d2 = x[3 * i + 2] - xr[3 * i + 2];
-      max_d2 = std::max(max_d2, std::fma(d2, d2, std::fma(d1, d1, d0 * d0)));
-    }
-    return max_d2;
-  }
-
-  // KickRange then KickDriftRange on particles [begin, end) in one loop (Run's steps but the last):
-  // v and w are loaded and stored once. The same fused multiply-adds as the two, so the same bits
-  // (DeterminismTest.RunGivesTheBitsOfSingleSteps).
-  template <bool kRotation>
-  [[gnu::noinline]] double KickKickDriftRange(Particles& p, const std::vector<Vec3>& x_ref,
-                                              size_t begin, size_t end) const {
-    const double h = 0.5 * dt_, dt = dt_;
-    const double g0 = gravity_[0], g1 = gravity_[1], g2 = gravity_[2];
-    double* __restrict x = Flat(p.x);
-    double* __restrict v = Flat(p.v);
-    double* __restrict w = Flat(p.w);
-    const double* __restrict f = Flat(p.f);
-    const double* __restrict t = Flat(p.torque);
-    const double* __restrict xr = Flat(x_ref);
-    const double* __restrict im = p.inv_mass.data();
-    const double* __restrict ii = p.inv_inertia.data();
-    const int64_t b = static_cast<int64_t>(begin), e = static_cast<int64_t>(end);
-    double max_d2 = 0.0;
-#pragma omp simd reduction(max : max_d2)
-    for (int64_t i = b; i < e; ++i) {
-      const double hm = h * im[i];
-      const double c0 = std::fma(h, g0, std::fma(hm, f[3 * i], v[3 * i]));
-      const double c1 = std::fma(h, g1, std::fma(hm, f[3 * i + 1], v[3 * i + 1]));
-      const double c2 = std::fma(h, g2, std::fma(hm, f[3 * i + 2], v[3 * i + 2]));
-      const double v0 = std::fma(h, g0, std::fma(hm, f[3 * i], c0));
-      const double v1 = std::fma(h, g1, std::fma(hm, f[3 * i + 1], c1));
-      const double v2 = std::fma(h, g2, std::fma(hm, f[3 * i + 2], c2));
       v[3 * i] = v0;
       v[3 * i + 1] = v1;
       v[3 * i + 2] = v2;
@@ -125,12 +85,15 @@ class VelocityVerlet {
       x[3 * i + 2] = std::fma(dt, v2, x[3 * i + 2]);
       if (kRotation) {
         const double hi = h * ii[i];
-        const double a0 = std::fma(hi, t[3 * i], w[3 * i]);
-        const double a1 = std::fma(hi, t[3 * i + 1], w[3 * i + 1]);
-        const double a2 = std::fma(hi, t[3 * i + 2], w[3 * i + 2]);
-        w[3 * i] = std::fma(hi, t[3 * i], a0);
-        w[3 * i + 1] = std::fma(hi, t[3 * i + 1], a1);
-        w[3 * i + 2] = std::fma(hi, t[3 * i + 2], a2);
+        double w0 = w[3 * i], w1 = w[3 * i + 1], w2 = w[3 * i + 2];
+        for (int k = 0; k < kKicks; ++k) {
+          w0 = std::fma(hi, t[3 * i], w0);
+          w1 = std::fma(hi, t[3 * i + 1], w1);
+          w2 = std::fma(hi, t[3 * i + 2], w2);
+        }
+        w[3 * i] = w0;
+        w[3 * i + 1] = w1;
+        w[3 * i + 2] = w2;
       }
       const double d0 = x[3 * i] - xr[3 * i], d1 = x[3 * i + 1] - xr[3 * i + 1],
                    d2 = x[3 * i + 2] - xr[3 * i + 2];

@@ -146,8 +146,9 @@ void World::ComputeForces(bool drift_next) {
   const double dt = config_.dt;
   LinearSpringDashpot<kFriction> eval{pair_params_, dt};
   const Vec3 omega(omega_, 0.0, 0.0);
-  // Walls after the pair reduction, on each thread's own rows: a wall contact touches only its
-  // particle, so the threads write disjoint entries; then the closing half kick of those rows.
+  // Walls after the pair reduction, on each share's own rows: a wall contact touches only its
+  // particle, so the shares write disjoint entries; then the closing half kick of those rows (and
+  // with `drift_next` the next step's kick and drift).
   if (drift_next) share_d2_.assign(team().size(), 0.0);
   auto rows_done = [&](size_t i0, size_t i1, int share, double* max_ratio) {
     if (smooth_) {
@@ -169,7 +170,7 @@ void World::ComputeForces(bool drift_next) {
       // (their forces final), and no other share reads their positions or velocities any more
       // (PairForceCompute::Compute).
       const double d2 =
-          integrator_.KickKickDriftRange<kFriction>(p_, list_.reference_positions(), i0, i1);
+          integrator_.KickDriftRange<kFriction, 2>(p_, list_.reference_positions(), i0, i1);
       share_d2_[share] = std::max(share_d2_[share], d2);
     } else if (kKick) {
       integrator_.KickRange<kFriction>(p_, i0, i1);
