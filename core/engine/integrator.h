@@ -24,6 +24,14 @@ namespace dem {
 
 class VelocityVerlet {
  public:
+  // One half kick of one velocity component, v + (dt/2) (f / m + g), and of one spin component,
+  // w + (dt/2) torque / I: every kick of every pass is these, so that KickRange followed by
+  // KickDriftRange and the two kicks of KickDriftRange<., 2> round alike.
+  static double HalfKick(double v, double hm, double f, double h, double g) {
+    return std::fma(h, g, std::fma(hm, f, v));
+  }
+  static double HalfSpin(double w, double hi, double t) { return std::fma(hi, t, w); }
+
   VelocityVerlet(double dt, const Vec3& gravity) : dt_(dt), gravity_(gravity) {}
   double dt() const { return dt_; }
   const Vec3& gravity() const { return gravity_; }
@@ -49,7 +57,7 @@ class VelocityVerlet {
   // The first half kick and drift of particles [begin, end); returns their max |x - x_ref|^2.
   // kKicks = 2: the closing kick of the step before first, in the same loop (World::Run, inside
   // that step's force loop), so that v and w are loaded and stored once; each kick the same fused
-  // multiply-adds as KickRange, so the bits are those of the separate passes
+  // HalfKick and HalfSpin as KickRange, so the bits are those of the separate passes
   // (DeterminismTest.RunGivesTheBitsOfSingleSteps). Plain restrict-qualified loops over the
   // doubles of the Vec3 arrays (3 contiguous doubles each) so that the compiler vectorises them.
   template <bool kRotation, int kKicks = 1>
@@ -73,9 +81,9 @@ class VelocityVerlet {
       const double hm = h * im[i];
       double v0 = v[3 * i], v1 = v[3 * i + 1], v2 = v[3 * i + 2];
       for (int k = 0; k < kKicks; ++k) {
-        v0 = std::fma(h, g0, std::fma(hm, f[3 * i], v0));
-        v1 = std::fma(h, g1, std::fma(hm, f[3 * i + 1], v1));
-        v2 = std::fma(h, g2, std::fma(hm, f[3 * i + 2], v2));
+        v0 = HalfKick(v0, hm, f[3 * i], h, g0);
+        v1 = HalfKick(v1, hm, f[3 * i + 1], h, g1);
+        v2 = HalfKick(v2, hm, f[3 * i + 2], h, g2);
       }
       v[3 * i] = v0;
       v[3 * i + 1] = v1;
@@ -87,9 +95,9 @@ class VelocityVerlet {
         const double hi = h * ii[i];
         double w0 = w[3 * i], w1 = w[3 * i + 1], w2 = w[3 * i + 2];
         for (int k = 0; k < kKicks; ++k) {
-          w0 = std::fma(hi, t[3 * i], w0);
-          w1 = std::fma(hi, t[3 * i + 1], w1);
-          w2 = std::fma(hi, t[3 * i + 2], w2);
+          w0 = HalfSpin(w0, hi, t[3 * i]);
+          w1 = HalfSpin(w1, hi, t[3 * i + 1]);
+          w2 = HalfSpin(w2, hi, t[3 * i + 2]);
         }
         w[3 * i] = w0;
         w[3 * i + 1] = w1;
@@ -120,14 +128,14 @@ class VelocityVerlet {
 #pragma omp simd
     for (int64_t i = b; i < n; ++i) {
       const double hm = h * im[i];
-      v[3 * i] = std::fma(h, g0, std::fma(hm, f[3 * i], v[3 * i]));
-      v[3 * i + 1] = std::fma(h, g1, std::fma(hm, f[3 * i + 1], v[3 * i + 1]));
-      v[3 * i + 2] = std::fma(h, g2, std::fma(hm, f[3 * i + 2], v[3 * i + 2]));
+      v[3 * i] = HalfKick(v[3 * i], hm, f[3 * i], h, g0);
+      v[3 * i + 1] = HalfKick(v[3 * i + 1], hm, f[3 * i + 1], h, g1);
+      v[3 * i + 2] = HalfKick(v[3 * i + 2], hm, f[3 * i + 2], h, g2);
       if (kRotation) {
         const double hi = h * ii[i];
-        w[3 * i] = std::fma(hi, t[3 * i], w[3 * i]);
-        w[3 * i + 1] = std::fma(hi, t[3 * i + 1], w[3 * i + 1]);
-        w[3 * i + 2] = std::fma(hi, t[3 * i + 2], w[3 * i + 2]);
+        w[3 * i] = HalfSpin(w[3 * i], hi, t[3 * i]);
+        w[3 * i + 1] = HalfSpin(w[3 * i + 1], hi, t[3 * i + 1]);
+        w[3 * i + 2] = HalfSpin(w[3 * i + 2], hi, t[3 * i + 2]);
       }
     }
   }

@@ -105,14 +105,6 @@ void World::Rebuild(double max_d2) {
   }
 }
 
-void World::Step() {
-  if (friction_) {
-    StepImpl<true>(false);
-  } else {
-    StepImpl<false>(false);
-  }
-}
-
 void World::Run(int64_t steps) {
   for (int64_t s = 0; s < steps; ++s) {
     if (friction_) {

@@ -74,7 +74,7 @@ class World {
 
   // One step; the state is then that of a whole step (positions, velocities and forces at the
   // same time).
-  void Step();
+  void Step() { Run(1); }
   // `steps` steps, the same bits as as many Step() calls: between two of them the next step's first
   // half kick and drift run inside this step's force loop, on each share's rows right after their
   // closing kick, while they are in cache (no pass of its own over the particles, one fork and join
