@@ -42,7 +42,7 @@ endif()
 if(DEM_SANITIZE MATCHES "thread" AND TARGET dem_server)
   add_executable(dem_threaded_tests EXCLUDE_FROM_ALL core/pair_force_test.cc
     core/thread_team_test.cc core/flag_wait_test.cc core/neighbor_list_test.cc
-    server/job_queue_test.cc)
+    core/determinism_test.cc server/job_queue_test.cc)
   target_link_libraries(dem_threaded_tests PRIVATE dem_server GTest::gtest_main)
   gtest_discover_tests(dem_threaded_tests TEST_PREFIX threaded. DISCOVERY_TIMEOUT 120
     PROPERTIES TIMEOUT 1800)

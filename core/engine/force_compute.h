@@ -109,9 +109,10 @@ template <class P, class Evaluator>
       s3[l] = 3 * ss[l];
     }
     using simd::GatherLanes;
-    const P d0 = GatherLanes<P>(c.xs, i3) - GatherLanes<P>(c.xs, j3);
-    const P d1 = GatherLanes<P>(c.xs + 1, i3) - GatherLanes<P>(c.xs + 1, j3);
-    const P d2 = GatherLanes<P>(c.xs + 2, i3) - GatherLanes<P>(c.xs + 2, j3);
+    P xi[3], xj[3];
+    simd::GatherVec3(c.xs, i3, xi);
+    simd::GatherVec3(c.xs, j3, xj);
+    const P d0 = xi[0] - xj[0], d1 = xi[1] - xj[1], d2 = xi[2] - xj[2];
     const P mi = GatherLanes<P>(c.mass, ii), mj = GatherLanes<P>(c.mass, jj);
     const P dist = simd::Sqrt(d0 * d0 + d1 * d1 + d2 * d2);
     // One division for both 1 / dist and m_eff = mi mj / (mi + mj).
@@ -123,16 +124,17 @@ template <class P, class Evaluator>
     const P r_i = GatherLanes<P>(c.rad, ii), r_j = GatherLanes<P>(c.rad, jj);
     const P rsum = r_i + r_j;
     const P delta = rsum - dist;
-    P v[3] = {GatherLanes<P>(c.vs, i3) - GatherLanes<P>(c.vs, j3),
-              GatherLanes<P>(c.vs + 1, i3) - GatherLanes<P>(c.vs + 1, j3),
-              GatherLanes<P>(c.vs + 2, i3) - GatherLanes<P>(c.vs + 2, j3)};
+    P vi[3], vj[3];
+    simd::GatherVec3(c.vs, i3, vi);
+    simd::GatherVec3(c.vs, j3, vj);
+    P v[3] = {vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]};
     P z[3] = {simd::Splat<P>(0.0), simd::Splat<P>(0.0), simd::Splat<P>(0.0)};
     if (kRot) {  // v -= (ri wi + rj wj) x n
-      P a[3];
-      for (int e = 0; e < 3; ++e) {
-        a[e] = r_i * GatherLanes<P>(c.ws + e, i3) + r_j * GatherLanes<P>(c.ws + e, j3);
-        z[e] = GatherLanes<P>(c.zeta + e, s3);
-      }
+      P a[3], wi[3], wj[3];
+      simd::GatherVec3(c.ws, i3, wi);
+      simd::GatherVec3(c.ws, j3, wj);
+      simd::GatherVec3(c.zeta, s3, z);
+      for (int e = 0; e < 3; ++e) a[e] = r_i * wi[e] + r_j * wj[e];
       v[0] -= a[1] * nv[2] - a[2] * nv[1];
       v[1] -= a[2] * nv[0] - a[0] * nv[2];
       v[2] -= a[0] * nv[1] - a[1] * nv[0];
