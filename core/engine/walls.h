@@ -1,7 +1,7 @@
 // Walls: bodies of infinite mass that reuse the particle contact kernel (core/engine/contact_law.h)
 // with m_eff = m_i. Each wall type only supplies the contact geometry (normal, overlap, velocity of
-// the wall at the contact point); ApplyWallContact does the rest, so every wall obeys exactly the
-// same law.
+// the wall at the contact point); ApplyWallContact does the rest (the smooth sphere calls the same
+// kernel on SIMD packs of contacts), so every wall obeys exactly the same law.
 //
 //  - SmoothSphereWall: the inside of a sphere of radius R centred at the origin, rotating rigidly
 //  with
@@ -20,6 +20,7 @@
 #include "core/engine/archive.h"
 #include "core/engine/contact_law.h"
 #include "core/engine/particles.h"
+#include "core/engine/simd.h"
 
 namespace dem {
 
@@ -88,25 +89,96 @@ struct SmoothSphereWall {
   }
 
   // Adds wall forces to candidates [begin, end) of the list; omega is the tumbler's angular
-  // velocity. Out of line, as each wall's: one call per thread and step, and a profile tells the
-  // walls from the pair loop (bench/time_split.sh).
+  // velocity. In chunks: which candidates touch (a spring cleared where one does not), then the
+  // law on the touching ones in SIMD lanes, as the pair loop's pass 2 (a bed touches the wall over
+  // a fifth of the sphere, so a scalar law there was 7% of a step). Out of line, as each wall's:
+  // one call per thread and step, and a profile tells the walls from the pair loop
+  // (bench/time_split.sh).
   template <bool kFriction>
   [[gnu::noinline]] void AddForces(const ContactParams& params, double dt, const Vec3& omega,
                                    size_t begin, size_t end, Particles& p,
                                    double* max_overlap_ratio) {
-    for (size_t c = begin; c < end; ++c) {
-      const uint32_t i = candidates[c];
-      const double dist = p.x[i].norm();
-      const double delta = dist + p.radius[i] - radius;
-      if (delta <= 0.0 || dist == 0.0) {
-        if constexpr (kFriction) zeta[i].setZero();
-        continue;
+    Touching t;
+    for (size_t c = begin; c < end;) {
+      t.count = 0;
+      for (; c < end && t.count < Touching::kChunk; ++c) {
+        const uint32_t i = candidates[c];
+        const double dist = p.x[i].norm();
+        const double delta = dist + p.radius[i] - radius;
+        if (delta <= 0.0 || dist == 0.0) {
+          if constexpr (kFriction) zeta[i].setZero();
+          continue;
+        }
+        t.index[t.count] = i;
+        t.dist[t.count] = dist;
+        t.delta[t.count] = delta;
+        ++t.count;
       }
-      const Vec3 out = p.x[i] / dist;  // outward; the wall pushes along -out
-      const Vec3 n = -out;
-      const Vec3 wall_velocity = omega.cross(radius * out);
-      ApplyWallContact<kFriction>(params, dt, n.data(), delta, wall_velocity.data(),
-                                  2.0 * p.radius[i], i, p, &zeta[i], max_overlap_ratio);
+      if (t.count > 0) LawOnTouching<kFriction>(params, dt, omega, t, p, max_overlap_ratio);
+    }
+  }
+
+ private:
+  // Touching candidates of one chunk, padded to whole packs by repeating the last.
+  struct Touching {
+    static constexpr uint32_t kChunk = 64;
+    uint32_t count = 0;
+    alignas(64) uint32_t index[kChunk + simd::kLanes];
+    alignas(64) double dist[kChunk + simd::kLanes];
+    alignas(64) double delta[kChunk + simd::kLanes];
+  };
+
+  template <bool kFriction>
+  void LawOnTouching(const ContactParams& params, double dt, const Vec3& omega, Touching& t,
+                     Particles& p, double* max_overlap_ratio) {
+    using P = simd::Pack;
+    constexpr uint32_t L = simd::kLanes;
+    for (uint32_t l = t.count; l % L != 0; ++l) {
+      t.index[l] = t.index[t.count - 1];
+      t.dist[l] = t.dist[t.count - 1];
+      t.delta[l] = t.delta[t.count - 1];
+    }
+    for (uint32_t k0 = 0; k0 < t.count; k0 += L) {
+      const uint32_t* ii = t.index + k0;
+      alignas(64) uint32_t i3[L];
+      for (uint32_t l = 0; l < L; ++l) i3[l] = 3 * ii[l];
+      P x[3], v[3], n[3], z[3], f[3], ft[3];
+      simd::GatherVec3(Flat(p.x), i3, x);
+      simd::GatherVec3(Flat(p.v), i3, v);
+      const P inv_dist = 1.0 / simd::Load(t.dist + k0);
+      for (int e = 0; e < 3; ++e) n[e] = -x[e] * inv_dist;  // inward: the wall pushes along n
+      // The wall's velocity at the contact, omega x (R out) with out = -n.
+      const P u[3] = {-radius * n[0], -radius * n[1], -radius * n[2]};
+      v[0] -= omega[1] * u[2] - omega[2] * u[1];
+      v[1] -= omega[2] * u[0] - omega[0] * u[2];
+      v[2] -= omega[0] * u[1] - omega[1] * u[0];
+      const P r = simd::GatherLanes<P>(p.radius.data(), ii);
+      if constexpr (kFriction) {  // v -= r_i (w_i x n)
+        P w[3];
+        simd::GatherVec3(Flat(p.w), i3, w);
+        simd::GatherVec3(Flat(zeta), i3, z);
+        v[0] -= r * (w[1] * n[2] - w[2] * n[1]);
+        v[1] -= r * (w[2] * n[0] - w[0] * n[2]);
+        v[2] -= r * (w[0] * n[1] - w[1] * n[0]);
+      }
+      const P delta = simd::Load(t.delta + k0);
+      ContactKernel<kFriction>(params, n, delta, simd::GatherLanes<P>(p.mass.data(), ii), v, dt, z,
+                               f, ft);
+      // -r_i n x ft, the torque, without r_i (applied per lane below).
+      const P q[3] = {n[1] * ft[2] - n[2] * ft[1], n[2] * ft[0] - n[0] * ft[2],
+                      n[0] * ft[1] - n[1] * ft[0]};
+      for (uint32_t l = 0; l < L && k0 + l < t.count; ++l) {
+        const uint32_t i = ii[l];
+        for (int e = 0; e < 3; ++e) p.f[i][e] += f[e][l];
+        if constexpr (kFriction) {
+          for (int e = 0; e < 3; ++e) {
+            p.torque[i][e] -= p.radius[i] * q[e][l];
+            zeta[i][e] = z[e][l];
+          }
+        }
+        const double reach = 2.0 * p.radius[i];
+        if (delta[l] > *max_overlap_ratio * reach) *max_overlap_ratio = delta[l] / reach;
+      }
     }
   }
 };
