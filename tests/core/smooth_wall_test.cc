@@ -12,19 +12,19 @@
 
 #include "core/engine/contact_law.h"
 #include "core/engine/particles.h"
+#include "core/engine/species.h"
 #include "core/engine/walls.h"
 
 namespace dem {
 namespace {
 
+// The paper's wall contact (tc 1e-4 s, e 0.87, wall friction as the species has it).
 ContactParams WallParams() {
-  ContactParams c;
-  const double tc = 1e-4, e = 0.87;
-  const double g = -std::log(e) / tc;
-  c.kn_per_meff = (M_PI / tc) * (M_PI / tc) + g * g;
-  c.damping_per_meff = 2.0 * g;
-  c.mu = 0.5;
-  return c;
+  Species s;
+  s.collision_time = 1e-4;
+  s.restitution = 0.87;
+  s.wall_friction = 0.5;
+  return WallContactParams(s);
 }
 
 // Particles around the inside of a 7 cm sphere, about two in three pressed into it.
