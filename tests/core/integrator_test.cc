@@ -55,8 +55,9 @@ Expected Formula(const Particles& p, const std::vector<Vec3>& x_ref, size_t i, d
   return e;
 }
 
+// Success, or the first particle or figure that differs from Formula.
 template <bool kRotation, int kKicks, bool kDrift>
-void CheckRange(size_t begin, size_t end) {
+::testing::AssertionResult CheckRange(size_t begin, size_t end) {
   std::mt19937 rng(static_cast<unsigned>(17 + begin * 31 + end));
   const size_t n = 23;  // five groups of four and three more
   Particles p = RandomParticles(n, &rng);
@@ -79,26 +80,30 @@ void CheckRange(size_t begin, size_t end) {
                               : Expected{before.x[i], before.v[i], before.w[i], 0.0};
     if (inside) max_d2 = std::max(max_d2, e.d2);
     for (int c = 0; c < 3; ++c) {
-      ASSERT_EQ(p.x[i][c], e.x[c]) << "x of " << i << " in [" << begin << ", " << end << ")";
-      ASSERT_EQ(p.v[i][c], e.v[c]) << "v of " << i << " in [" << begin << ", " << end << ")";
-      ASSERT_EQ(p.w[i][c], e.w[c]) << "w of " << i << " in [" << begin << ", " << end << ")";
+      if (p.x[i][c] != e.x[c] || p.v[i][c] != e.v[c] || p.w[i][c] != e.w[c])
+        return ::testing::AssertionFailure()
+               << "particle " << i << ", component " << c << ", range [" << begin << ", " << end
+               << "): x " << p.x[i][c] << " / " << e.x[c] << ", v " << p.v[i][c] << " / " << e.v[c]
+               << ", w " << p.w[i][c] << " / " << e.w[c];
     }
   }
-  EXPECT_EQ(d2, max_d2) << "[" << begin << ", " << end << ")";
-  if (kDrift && end > begin) {
-    EXPECT_GT(d2, 0.0);
-  }
+  if (d2 != max_d2)
+    return ::testing::AssertionFailure() << "max |x - x_ref|^2 " << d2 << " against " << max_d2
+                                         << " on [" << begin << ", " << end << ")";
+  if (kDrift && end > begin && !(d2 > 0.0))
+    return ::testing::AssertionFailure() << "no displacement on [" << begin << ", " << end << ")";
+  return ::testing::AssertionSuccess();
 }
 
 TEST(IntegratorTest, EveryPassGivesTheFormulaBitsOnAnyRange) {
   for (size_t begin : std::vector<size_t>{0, 1, 2, 3, 5, 22, 23}) {
     for (size_t end = begin; end <= 23; ++end) {
-      CheckRange<true, 1, true>(begin, end);
-      CheckRange<true, 2, true>(begin, end);
-      CheckRange<false, 1, true>(begin, end);
-      CheckRange<false, 2, true>(begin, end);
-      CheckRange<true, 1, false>(begin, end);
-      CheckRange<false, 1, false>(begin, end);
+      EXPECT_TRUE((CheckRange<true, 1, true>(begin, end)));
+      EXPECT_TRUE((CheckRange<true, 2, true>(begin, end)));
+      EXPECT_TRUE((CheckRange<false, 1, true>(begin, end)));
+      EXPECT_TRUE((CheckRange<false, 2, true>(begin, end)));
+      EXPECT_TRUE((CheckRange<true, 1, false>(begin, end)));
+      EXPECT_TRUE((CheckRange<false, 1, false>(begin, end)));
     }
   }
 }
