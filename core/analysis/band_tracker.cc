@@ -17,7 +17,8 @@ BandChoice ChooseBandSnapshot(const std::vector<double>& times, double tag_time_
   if (!(t > 0.0) || !std::isfinite(t)) return c;
   // A relative tolerance so that a window of exactly n T counts n.
   const double fit = std::floor((last_time_s - tag_time_s) / t * (1.0 + 1e-12));
-  const int n = static_cast<int>(std::min<double>(circulations, fit));
+  // Compared in double before the cast: a window shorter than T (or a damaged time) counts 0.
+  const int n = fit >= 1.0 ? static_cast<int>(std::min<double>(circulations, fit)) : 0;
   if (n < 1) {
     c.circulations = (times.back() - tag_time_s) / t;
     return c;
@@ -70,7 +71,11 @@ void BandTracker::Observe(const Particles& p, double t_s) {
   if (!tagged_) Tag(p, t_s);
   const double since = t_s - tag_time_s_;
   if (since > options_.horizon_s) return;
-  const int64_t index = static_cast<int64_t>(std::floor(since / interval_s_));
+  // Tested in double, like the positions below: a restored time far off (the horizon may be
+  // infinite) skips the sample rather than reach the cast.
+  const double slot = std::floor(since / interval_s_);
+  if (!(slot >= 0.0 && slot < 0x1p53)) return;
+  const int64_t index = static_cast<int64_t>(slot);
   if (current_samples_ > 0 && index != current_index_) CloseInterval();
   current_index_ = index;
   const double inv_h = 1.0 / h_;
@@ -161,6 +166,12 @@ void BandTracker::Visit(Archive& ar) {
   ar.Field("current_time_sum", current_time_sum_);
   ar.Field("volume", volume_);
   ar.CheckCount("band: tagged_count", tagged_count_);
+  // Observe floors (t - tag_time) / interval into the interval index; a tagged band has observed.
+  if (tagged_) {
+    ar.CheckFinite("band: tag_time_s", tag_time_s_);
+    ar.CheckFinite("band: last_time_s", last_time_s_);
+  }
+  ar.CheckFinite("band: current_time_sum", current_time_sum_);
   ar.CheckCount("band: current_samples", current_samples_);
   if (ar.loading() && current_index_ < -1) ar.Fail("band: current_index below -1");
   // The snapshots as one time array and one flat array of nz*nx values each.
@@ -180,6 +191,7 @@ void BandTracker::Visit(Archive& ar) {
     ar.Fail("band: snapshot sizes differ from the job's grid");
     return;
   }
+  for (double t : times) ar.CheckFinite("band: snapshot_time_s", t);
   snapshots_.clear();
   for (size_t k = 0; k < times.size(); ++k) {
     snapshots_.push_back({times[k], std::vector<float>(values.begin() + k * cells,

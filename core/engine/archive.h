@@ -9,6 +9,7 @@
 // caller checks status() and discards a half-restored object.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -74,6 +75,13 @@ class Archive {
         return Fail(std::string(name) + "[" + std::to_string(k) + "] = " + std::to_string(v) +
                     " out of range [0, " + std::to_string(limit) + "]");
     }
+  }
+
+  // A restored time or angle that later code divides, floors and casts: refused unless finite,
+  // since no run saves a NaN or an infinity there (an unset time is a flag, not a NaN).
+  void CheckFinite(const char* name, double value) {
+    if (loading() && !std::isfinite(value))
+      Fail(std::string(name) + " = " + std::to_string(value) + " is not finite");
   }
 
   // Records an error found while restoring (the first one is kept).

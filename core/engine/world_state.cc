@@ -61,6 +61,11 @@ void World::Visit(Archive& ar) {
   ar.Field("max_overlap_ratio", max_overlap_ratio_);
   ar.CheckCount("world: steps", steps_);
   ar.CheckCount("world: steps_since_build", steps_since_build_);
+  ar.CheckFinite("world: time", time_);
+  ar.CheckFinite("world: tumbler_angle", theta_);
+  ar.CheckFinite("world: tumbler_angular_velocity", omega_);
+  ar.CheckFinite("world: max_overlap_ratio", max_overlap_ratio_);
+  if (ar.loading() && time_ < 0.0) ar.Fail("world: time below 0");
   // The skin sets the lists' reach (the rough wall's grid is built for the widest): the scene's,
   // or with an adaptive skin one that SkinPolicy can choose.
   const bool skin_ok = config_.adaptive_skin

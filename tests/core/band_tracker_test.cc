@@ -178,6 +178,17 @@ TEST(BandTrackerTest, ChoosesTheSnapshotNearestWholeCirculations) {
   EXPECT_TRUE(std::isnan(c.circulations));
 }
 
+// A time that no run gives (a damaged checkpoint's) falls back to the last snapshot, fractional,
+// where the count used to reach an integer cast as -inf or NaN (undefined; UBSan flags it).
+TEST(BandTrackerTest, ATimeFarOffCountsNoWholeCirculation) {
+  const std::vector<double> times = {1.05, 1.15};
+  for (double last : {-1e300, std::nan("")}) {
+    const BandChoice c = ChooseBandSnapshot(times, 1.0, last, 1e-300, 2);
+    EXPECT_EQ(c.index, 1u) << last;
+    EXPECT_NEAR(c.circulations, 0.15 / 1e-300, 1e288) << last;
+  }
+}
+
 TEST(BandTrackerTest, ResultUsesTheNearestSnapshotAndFallsBackWhenTheWindowIsShort) {
   BandTracker band(kR, kCell, Options());
   const Particles p = Lattice();

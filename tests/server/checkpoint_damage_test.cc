@@ -3,6 +3,7 @@
 // field, never read out of bounds (the sanitizer build checks) nor allowed to size an allocation.
 #include <hdf5.h>
 
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -155,6 +156,17 @@ void SetInt64(hid_t file, const char* group, const char* name, int64_t value) {
   H5Gclose(g);
 }
 
+// Sets the scalar double attribute `name` of the group `group`.
+void SetDouble(hid_t file, const char* group, const char* name, double value) {
+  const hid_t g = H5Gopen2(file, group, H5P_DEFAULT);
+  ASSERT_GE(g, 0) << group;
+  const hid_t a = H5Aopen(g, name, H5P_DEFAULT);
+  ASSERT_GE(a, 0) << name;
+  H5Awrite(a, H5T_NATIVE_DOUBLE, &value);
+  H5Aclose(a);
+  H5Gclose(g);
+}
+
 TEST_F(CheckpointDamage, TheUndamagedCopyResumes) { EXPECT_EQ(Resume(), ""); }
 
 // Found as signed overflows (UBSan): resumes + 1 in JobCheckpointer::OpenForResume, and the steps
@@ -195,6 +207,34 @@ TEST_F(CheckpointDamage, SamplingCountersPastTheWindowAreRefused) {
   e = Resume();
   EXPECT_NE(e.find("band: current_samples = 9223372036854775807 out of range"), std::string::npos)
       << e;
+}
+
+// Found as a NaN cast to an integer (UBSan, 2026-12-25): the band's interval index, floored from
+// a restored time. The world's clock and the band's times must be finite.
+TEST_F(CheckpointDamage, NonFiniteTimesAreRefused) {
+  const double nan = std::nan("");
+  Edit([&](hid_t f) { SetDouble(f, "state/world", "time", nan); });
+  std::string e = Resume();
+  EXPECT_NE(e.find("world: time = nan is not finite"), std::string::npos) << e;
+  SetUp();
+  Edit([](hid_t f) { SetDouble(f, "state/world", "tumbler_angular_velocity", -HUGE_VAL); });
+  e = Resume();
+  EXPECT_NE(e.find("world: tumbler_angular_velocity = -inf is not finite"), std::string::npos) << e;
+  SetUp();
+  Edit([](hid_t f) { SetDouble(f, "state/world", "time", -1.0); });
+  e = Resume();
+  EXPECT_NE(e.find("world: time below 0"), std::string::npos) << e;
+  SetUp();
+  Edit([&](hid_t f) {
+    SetInt64(f, "state/sampling/band", "tagged", 1);
+    SetDouble(f, "state/sampling/band", "tag_time_s", nan);
+  });
+  e = Resume();
+  EXPECT_NE(e.find("band: tag_time_s = nan is not finite"), std::string::npos) << e;
+  SetUp();
+  Edit([](hid_t f) { SetDouble(f, "state/sampling/band", "current_time_sum", HUGE_VAL); });
+  e = Resume();
+  EXPECT_NE(e.find("band: current_time_sum = inf is not finite"), std::string::npos) << e;
 }
 
 // Found as a stack-buffer-overflow: H5Aread wrote every element into room for one string.
