@@ -25,7 +25,7 @@ cleanup() {
 trap cleanup EXIT
 fail() {
   echo "FAIL: $*" >&2
-  [[ -s $tmp/watch.txt ]] && tail -n 5 "$tmp/watch.txt" >&2
+  [[ -s $tmp/watch.txt ]] && { echo "---- watch output"; tail -n 20 "$tmp/watch.txt"; } >&2
   echo "---- demd log" >&2
   tail -n 40 "$tmp/demd.log" >&2 || true
   exit 1
@@ -70,7 +70,9 @@ long_revs=$($py -c "import math; print(min(400, max(20, math.ceil(75 / ($took / 
 echo "long job: $long_revs revolutions (2 took $took s here)"
 mapfile -t sweep < <("$demctl" sweep "${small[@]}" --sample-revolutions 0.02 --seed 1,2 | cut -d' ' -f1)
 long=$("$demctl" submit "${small[@]}" --sample-revolutions "$long_revs" --seed 3)
-doomed=$("$demctl" submit "${small[@]}" --sample-revolutions 30 --seed 4)
+# The doomed job must still run when the test cancels it, after the sweep's watch: a fixed 30
+# revolutions ended in 24 s on an AVX-512 host, before the watch did. Sized like the long job.
+doomed=$("$demctl" submit "${small[@]}" --sample-revolutions "$long_revs" --seed 4)
 [[ ${#sweep[@]} == 2 ]] || fail "sweep queued ${#sweep[@]} jobs, not 2"
 
 # The sweep is one array: batch ids 123_0 and 123_1.
