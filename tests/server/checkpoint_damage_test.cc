@@ -145,26 +145,22 @@ void ChangeValues(hid_t file, const char* path, hid_t mem,
   H5Dclose(d);
 }
 
-// Sets the scalar int64 attribute `name` of the group `group`.
-void SetInt64(hid_t file, const char* group, const char* name, int64_t value) {
+// Sets the scalar attribute `name` of the group `group` to `value`, written as `mem` (HDF5
+// converts it to the attribute's stored type).
+void SetAttribute(hid_t file, const char* group, const char* name, hid_t mem, const void* value) {
   const hid_t g = H5Gopen2(file, group, H5P_DEFAULT);
   ASSERT_GE(g, 0) << group;
   const hid_t a = H5Aopen(g, name, H5P_DEFAULT);
   ASSERT_GE(a, 0) << name;
-  H5Awrite(a, H5T_NATIVE_INT64, &value);
+  H5Awrite(a, mem, value);
   H5Aclose(a);
   H5Gclose(g);
 }
-
-// Sets the scalar double attribute `name` of the group `group`.
+void SetInt64(hid_t file, const char* group, const char* name, int64_t value) {
+  SetAttribute(file, group, name, H5T_NATIVE_INT64, &value);
+}
 void SetDouble(hid_t file, const char* group, const char* name, double value) {
-  const hid_t g = H5Gopen2(file, group, H5P_DEFAULT);
-  ASSERT_GE(g, 0) << group;
-  const hid_t a = H5Aopen(g, name, H5P_DEFAULT);
-  ASSERT_GE(a, 0) << name;
-  H5Awrite(a, H5T_NATIVE_DOUBLE, &value);
-  H5Aclose(a);
-  H5Gclose(g);
+  SetAttribute(file, group, name, H5T_NATIVE_DOUBLE, &value);
 }
 
 TEST_F(CheckpointDamage, TheUndamagedCopyResumes) { EXPECT_EQ(Resume(), ""); }
