@@ -2,6 +2,7 @@
 // and memory asked for, the batch script (run by bash here, with a stand-in for demd run that
 // exits as demd run does), and the events file a batch job streams its progress through. The
 // backend against a real Slurm is tests/slurm/slurm_backend_test.sh.
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <filesystem>
@@ -120,6 +121,42 @@ TEST(SlurmBatchTest, ScriptRecordsTheExitCodeAndForwardsTerm) {
   std::ifstream code2(files.exit_code);
   code2 >> c;
   EXPECT_EQ(c, 75);
+}
+
+// Slurm may send the TERM up to a minute early, so a job with a short limit can get it before the
+// script has started demd run (seen on the one-node cluster of tests/slurm: the script died with
+// no exit code, and demd took the job for failed). Here the TERM comes while the script waits for
+// its array map, a FIFO: it must still reach demd run (75), or, where demd run dies of it before
+// it can save (143), be recorded as 75 so that the job runs again from its last checkpoint.
+TEST(SlurmBatchTest, ATermBeforeDemdRunStartsIsPassedOn) {
+  testing::TempDir dir;
+  const std::string data = dir.path() / "data";
+  std::filesystem::create_directories(data + "/slurm/j-000007");
+  const std::string fake = dir.path() / "demd";
+  // FAKE_WAIT: saves on SIGTERM and exits 75, like demd run; otherwise dies of it.
+  std::ofstream(fake) << "#!/bin/bash\n"
+                      << "[ -n \"${FAKE_WAIT:-}\" ] && trap 'exit 75' TERM\n"
+                      << "while :; do sleep 0.05; done\n";
+  std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
+  const std::string script = dir.path() / "run-job.sh";
+  std::ofstream(script) << BatchScript(data, fake, 30, 1000, 2000);
+  const std::string map = dir.path() / "array.ids";
+  const BatchJobFiles files = FilesOf(data, "j-000007");
+  for (const char* wait : {"FAKE_WAIT=1", "FAKE_WAIT="}) {
+    std::filesystem::remove(map);
+    ASSERT_EQ(::mkfifo(map.c_str(), 0600), 0);
+    auto term =
+        RunCommand({"bash", "-c",
+                    std::string(wait) + " SLURM_ARRAY_TASK_ID=0 bash " + script + " @" + map +
+                        " & p=$!; sleep 0.3; kill -TERM $p; sleep 0.2; echo j-000007 > " + map +
+                        "; wait $p; echo $?"});
+    ASSERT_TRUE(term.ok());
+    EXPECT_EQ(term->out, "75\n") << wait;
+    std::ifstream code(files.exit_code);
+    int c = -1;
+    code >> c;
+    EXPECT_EQ(c, 75) << wait;
+  }
 }
 
 TEST(SlurmBatchTest, EventsFileIsReadLineByLineAndSkipsATornEnd) {
