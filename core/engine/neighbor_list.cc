@@ -184,11 +184,19 @@ void NeighborList::Build(const Particles& p, const std::vector<uint32_t>& previo
 }
 
 // Each thread takes a contiguous block of rows; rows are concatenated in thread order, so the list
-// does not depend on the thread count.
+// does not depend on the thread count. The candidate test is branch-free (every candidate is
+// written, the end advanced by 0 or 1), and reads the arrays through local pointers: half the
+// candidates are j < i and most of the others are out of reach, so a branch per candidate
+// mispredicted often, and through the vectors the pointers were reloaded after each write.
 void NeighborList::FindRows(const Particles& p, int threads, std::vector<uint32_t>& count,
                             std::vector<std::vector<uint32_t>>& cols) const {
   const size_t n = p.size();
   const CellGrid& g = grid_;
+  const double* const xs = Flat(p.x);
+  const double* const rad = p.radius.data();
+  const uint32_t* const order = g.order.data();
+  const uint32_t* const cell_start = g.cell_start.data();
+  const double skin = skin_;
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
@@ -197,27 +205,36 @@ void NeighborList::FindRows(const Particles& p, int threads, std::vector<uint32_
     std::vector<uint32_t>& mine = cols[t];
     mine.clear();
     mine.reserve((i1 - i0) * 8);
+    std::vector<uint32_t> row(256);  // one row's candidates that pass
     for (size_t i = i0; i < i1; ++i) {
       if (g.IsStray(i)) continue;  // no partners: the guards end the run
-      const Vec3 xi = p.x[i];
-      const double ri = p.radius[i] + skin_;
-      const int cx = g.CellCoord(xi[0], 0), cy = g.CellCoord(xi[1], 1), cz = g.CellCoord(xi[2], 2);
-      const size_t row_begin = mine.size();
+      const double xi0 = xs[3 * i], xi1 = xs[3 * i + 1], xi2 = xs[3 * i + 2];
+      const double ri = rad[i] + skin;
+      const uint32_t self = static_cast<uint32_t>(i);
+      const int cx = g.CellCoord(xi0, 0), cy = g.CellCoord(xi1, 1), cz = g.CellCoord(xi2, 2);
+      uint32_t m = 0;
       for (int iz = std::max(cz - 1, 0); iz <= std::min(cz + 1, g.nz() - 1); ++iz) {
         for (int iy = std::max(cy - 1, 0); iy <= std::min(cy + 1, g.ny() - 1); ++iy) {
           for (int ix = std::max(cx - 1, 0); ix <= std::min(cx + 1, g.nx() - 1); ++ix) {
             const size_t c = g.CellIndex(ix, iy, iz);
-            for (uint32_t s = g.cell_start[c]; s < g.cell_start[c + 1]; ++s) {
-              const uint32_t j = g.order[s];
-              if (j <= i) continue;
-              const double cut = ri + p.radius[j];
-              if ((p.x[j] - xi).squaredNorm() < cut * cut) mine.push_back(j);
+            const uint32_t s0 = cell_start[c], s1 = cell_start[c + 1];
+            if (row.size() < m + (s1 - s0)) row.resize(2 * (m + (s1 - s0)));
+            uint32_t* const out = row.data();
+            for (uint32_t s = s0; s < s1; ++s) {
+              const uint32_t j = order[s];
+              const double* xj = xs + 3 * static_cast<size_t>(j);
+              const double d0 = xj[0] - xi0, d1 = xj[1] - xi1, d2 = xj[2] - xi2;
+              const double cut = ri + rad[j];
+              out[m] = j;
+              m += static_cast<uint32_t>(j > self) &
+                   static_cast<uint32_t>(d0 * d0 + d1 * d1 + d2 * d2 < cut * cut);
             }
           }
         }
       }
-      std::sort(mine.begin() + row_begin, mine.end());
-      count[i] = static_cast<uint32_t>(mine.size() - row_begin);
+      std::sort(row.begin(), row.begin() + m);
+      mine.insert(mine.end(), row.begin(), row.begin() + m);
+      count[i] = m;
     }
   }
 }

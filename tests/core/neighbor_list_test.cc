@@ -47,6 +47,40 @@ TEST(NeighborListTest, BuildMatchesBruteForceOnRandomConfigurations) {
   }
 }
 
+// The list is every pair within r_i + r_j + skin, no more, in rows sorted by j. One large particle
+// makes the cells several times wider than the rest, so that a row has far more candidates than
+// the search's first buffer holds (256) and it has to grow.
+TEST(NeighborListTest, ListsExactlyThePairsWithinTheSkinInSortedRows) {
+  std::mt19937_64 rng(11);
+  for (int trial = 0; trial < 4; ++trial) {
+    Particles p;
+    const double box = 0.02, skin = 0.0004;
+    const int count = 3000;
+    for (int k = 0; k < count; ++k) {
+      const double r = k == 0 && trial >= 2 ? 0.006 : 0.0008 * (0.5 + Uniform01(rng));
+      p.Add(Vec3(box * Uniform01(rng), box * Uniform01(rng), box * Uniform01(rng)), Vec3::Zero(),
+            Vec3::Zero(), r, 1000.0);
+    }
+    NeighborList list(skin, false);
+    list.Build(p, {}, 1 + trial % 2);
+    std::set<std::pair<uint32_t, uint32_t>> listed, truth;
+    for (uint32_t i = 0; i < p.size(); ++i) {
+      for (uint32_t s = list.start_[i]; s < list.start_[i + 1]; ++s) {
+        if (s > list.start_[i]) {
+          ASSERT_LT(list.j_[s - 1], list.j_[s]) << "row " << i;
+        }
+        listed.emplace(i, list.j_[s]);
+      }
+      for (uint32_t j = i + 1; j < p.size(); ++j) {
+        const double cut = p.radius[i] + p.radius[j] + skin;
+        if ((p.x[i] - p.x[j]).squaredNorm() < cut * cut) truth.emplace(i, j);
+      }
+    }
+    EXPECT_GT(truth.size(), 3000u);
+    EXPECT_EQ(listed, truth) << "trial " << trial;
+  }
+}
+
 TEST(NeighborListTest, WorldContactsMatchBruteForceAcrossRebuilds) {
   WorldConfig c;
   c.gravity = Vec3(0, 0, -9.81);
