@@ -63,7 +63,7 @@ TEST(NeighborListTest, ListsExactlyThePairsWithinTheSkinInSortedRows) {
     }
     NeighborList list(skin, false);
     list.Build(p, {}, 1 + trial % 2);
-    std::set<std::pair<uint32_t, uint32_t>> listed, truth;
+    std::set<std::pair<uint32_t, uint32_t>> listed;
     for (uint32_t i = 0; i < p.size(); ++i) {
       for (uint32_t s = list.start_[i]; s < list.start_[i + 1]; ++s) {
         if (s > list.start_[i]) {
@@ -71,11 +71,8 @@ TEST(NeighborListTest, ListsExactlyThePairsWithinTheSkinInSortedRows) {
         }
         listed.emplace(i, list.j_[s]);
       }
-      for (uint32_t j = i + 1; j < p.size(); ++j) {
-        const double cut = p.radius[i] + p.radius[j] + skin;
-        if ((p.x[i] - p.x[j]).squaredNorm() < cut * cut) truth.emplace(i, j);
-      }
     }
+    const auto truth = BruteForce(p, skin);
     EXPECT_GT(truth.size(), 3000u);
     EXPECT_EQ(listed, truth) << "trial " << trial;
   }
